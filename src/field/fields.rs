@@ -1,0 +1,331 @@
+//! The guiding fields: harmonic, bi-harmonic, height, Laplacian eigenfunctions, distance,
+//! and user-supplied values.
+
+use crate::mesh::trimesh::{dot, norm, sub};
+use crate::mesh::{TriMesh, VertexId};
+
+use super::geodesic::{diameter_endpoints, nearest_vertex};
+use super::laplacian::{LaplacianKind, laplacian, lumped_mass};
+use super::solver::{DirichletSolver, SolverError, SymmetricMatrix};
+
+/// Which function drives the layout.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum FieldKind {
+    /// `Δf = 0` with Dirichlet values at the chosen extrema (1 at maxima, 0 at minima).
+    #[default]
+    Harmonic,
+    /// `Δ²f = 0` with the same constraints.
+    Biharmonic,
+    /// Height along a direction (need not be unit).
+    Height([f64; 3]),
+    /// The K-th non-trivial eigenfunction of `L φ = λ M φ` (K ≥ 1).
+    Eigen(usize),
+    /// Euclidean distance from the barycentre of the vertices.
+    Distance,
+    /// One value per vertex, given by the user.
+    Values(Vec<f64>),
+}
+
+impl FieldKind {
+    /// Whether the field interpolates Dirichlet constraints at chosen extrema.
+    pub fn uses_extrema(&self) -> bool {
+        matches!(self, FieldKind::Harmonic | FieldKind::Biharmonic)
+    }
+
+    /// Short name (`harmonic`, `height`, `eigen:2`, ...).
+    pub fn name(&self) -> String {
+        match self {
+            FieldKind::Harmonic => "harmonic".into(),
+            FieldKind::Biharmonic => "biharmonic".into(),
+            FieldKind::Height(d) => format!("height:{},{},{}", d[0], d[1], d[2]),
+            FieldKind::Eigen(k) => format!("eigen:{k}"),
+            FieldKind::Distance => "distance".into(),
+            FieldKind::Values(_) => "file".into(),
+        }
+    }
+}
+
+/// A place for an extremum: a vertex or a 3D point (snapped to the nearest vertex).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Anchor {
+    /// A vertex index.
+    Vertex(usize),
+    /// A point in space.
+    Point([f64; 3]),
+}
+
+impl std::str::FromStr for Anchor {
+    type Err = String;
+    /// `17` is a vertex; `0.1,2,-3` is a point.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let s = s.trim();
+        if s.contains(',') {
+            let p: Vec<f64> = s
+                .split(',')
+                .map(|c| c.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| format!("'{s}' is not a point x,y,z"))?;
+            match p.as_slice() {
+                [x, y, z] if p.iter().all(|c| c.is_finite()) => Ok(Anchor::Point([*x, *y, *z])),
+                _ => Err(format!("'{s}' is not a point x,y,z")),
+            }
+        } else {
+            s.parse::<usize>()
+                .map(Anchor::Vertex)
+                .map_err(|_| format!("'{s}' is neither a vertex index nor a point x,y,z"))
+        }
+    }
+}
+
+/// How to compute the field. Defaults: harmonic, clamped Laplacian, extrema at the two ends
+/// of the shape's longest extent.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct FieldOptions {
+    /// The function.
+    pub kind: FieldKind,
+    /// Laplacian for harmonic, bi-harmonic and eigen fields. Default clamped cotangent.
+    pub laplacian: LaplacianKind,
+    /// Maxima (value 1). Empty with `minima` empty: the diameter default.
+    pub maxima: Vec<Anchor>,
+    /// Minima (value 0).
+    pub minima: Vec<Anchor>,
+    /// Explicit Dirichlet values `(anchor, value)`, in addition to maxima/minima.
+    pub values: Vec<(Anchor, f64)>,
+}
+
+/// Errors of field computation.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FieldError {
+    /// An extremum names a vertex that does not exist.
+    #[error("vertex {vertex} does not exist (the mesh has {count} vertices)")]
+    NoSuchVertex {
+        /// The index given.
+        vertex: usize,
+        /// Vertices in the mesh.
+        count: usize,
+    },
+    /// The same vertex is asked to be a maximum and a minimum (or given two values).
+    #[error("vertex {vertex} is constrained twice (e.g. both --max and --min)")]
+    ConflictingConstraint {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// A harmonic field needs at least one maximum and one minimum (two distinct values).
+    #[error("a {0} field needs constraints with at least two distinct values")]
+    TooFewConstraints(&'static str),
+    /// User values have the wrong length.
+    #[error("field has {found} values but the mesh has {expected} vertices")]
+    WrongLength {
+        /// Vertex count.
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("field value at vertex {vertex} is not finite")]
+    NonFinite {
+        /// First offending vertex.
+        vertex: usize,
+    },
+    /// All values are equal: no structure to follow.
+    #[error("field is constant; it has no critical structure to follow")]
+    Constant,
+    /// The eigen index must be at least 1.
+    #[error("eigen:K needs K >= 1 (K = 0 is the constant function)")]
+    BadEigenIndex,
+    /// A height direction of zero length.
+    #[error("height direction must be non-zero and finite")]
+    BadDirection,
+    /// A field specification could not be understood.
+    #[error("{0}")]
+    Spec(String),
+    /// The linear solver failed.
+    #[error("linear solver failed: {0}")]
+    Solver(#[from] SolverError),
+}
+
+/// A computed field with the constraints it honours.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Field {
+    /// One value per vertex.
+    pub values: Vec<f64>,
+    /// Vertices constrained as maxima (value 1) — empty for unconstrained fields.
+    pub maxima: Vec<VertexId>,
+    /// Vertices constrained as minima (value 0).
+    pub minima: Vec<VertexId>,
+    /// All Dirichlet constraints `(vertex, value)`.
+    pub constraints: Vec<(VertexId, f64)>,
+    /// Name of the field kind.
+    pub name: String,
+}
+
+fn resolve(mesh: &TriMesh, a: Anchor) -> Result<VertexId, FieldError> {
+    match a {
+        Anchor::Vertex(v) if v < mesh.vertex_count() => Ok(VertexId::new(v)),
+        Anchor::Vertex(v) => Err(FieldError::NoSuchVertex {
+            vertex: v,
+            count: mesh.vertex_count(),
+        }),
+        Anchor::Point(p) => Ok(nearest_vertex(mesh, p)),
+    }
+}
+
+/// The Dirichlet constraints of a harmonic/bi-harmonic field, with the diameter default.
+pub fn constraints(
+    mesh: &TriMesh,
+    opts: &FieldOptions,
+) -> Result<(Vec<VertexId>, Vec<VertexId>, Vec<(VertexId, f64)>), FieldError> {
+    let mut maxima: Vec<VertexId> = opts
+        .maxima
+        .iter()
+        .map(|&a| resolve(mesh, a))
+        .collect::<Result<_, _>>()?;
+    let mut minima: Vec<VertexId> = opts
+        .minima
+        .iter()
+        .map(|&a| resolve(mesh, a))
+        .collect::<Result<_, _>>()?;
+    if maxima.is_empty() && minima.is_empty() && opts.values.is_empty() {
+        let (a, b) = diameter_endpoints(mesh);
+        minima.push(a);
+        maxima.push(b);
+    }
+    let mut cons: Vec<(VertexId, f64)> = Vec::new();
+    let mut seen = vec![false; mesh.vertex_count()];
+    let mut push = |v: VertexId, x: f64, cons: &mut Vec<(VertexId, f64)>| {
+        if seen[v.idx()] {
+            return Err(FieldError::ConflictingConstraint { vertex: v.idx() });
+        }
+        seen[v.idx()] = true;
+        cons.push((v, x));
+        Ok(())
+    };
+    for &v in &maxima {
+        push(v, 1.0, &mut cons)?;
+    }
+    for &v in &minima {
+        push(v, 0.0, &mut cons)?;
+    }
+    for &(a, x) in &opts.values {
+        if !x.is_finite() {
+            return Err(FieldError::NonFinite { vertex: 0 });
+        }
+        push(resolve(mesh, a)?, x, &mut cons)?;
+    }
+    maxima.dedup();
+    minima.dedup();
+    Ok((maxima, minima, cons))
+}
+
+/// Solves a Dirichlet problem for `matrix` with two steps of iterative refinement (so the
+/// solution is accurate to near machine precision, which keeps the maximum principle exact
+/// in flat regions).
+fn dirichlet(
+    matrix: &SymmetricMatrix,
+    cons: &[(VertexId, f64)],
+) -> Result<Vec<f64>, FieldError> {
+    let idx: Vec<usize> = cons.iter().map(|c| c.0.idx()).collect();
+    let vals: Vec<f64> = cons.iter().map(|c| c.1).collect();
+    let solver = DirichletSolver::new(matrix, &idx)?;
+    let mut x = solver.solve(&vals, None)?;
+    let zeros = vec![0.0; vals.len()];
+    for _ in 0..2 {
+        let mut r = matrix.mul_vec(&x)?;
+        for v in &mut r {
+            *v = -*v;
+        }
+        let d = solver.solve(&zeros, Some(&r))?;
+        for (a, b) in x.iter_mut().zip(d) {
+            *a += b;
+        }
+    }
+    for &(v, val) in cons {
+        x[v.idx()] = val;
+    }
+    Ok(x)
+}
+
+/// Computes the field (without simplification or simple-making; see
+/// [`crate::topology::simplify`] and [`super::simple::SimpleFunction`]).
+pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, FieldError> {
+    let kind = &opts.kind;
+    let n = mesh.vertex_count();
+    let (values, maxima, minima, cons) = match kind {
+        FieldKind::Harmonic | FieldKind::Biharmonic => {
+            let (maxima, minima, cons) = constraints(mesh, opts)?;
+            let first = cons.first().map(|c| c.1);
+            if first.is_none() || cons.iter().all(|c| Some(c.1) == first) {
+                return Err(FieldError::TooFewConstraints(if *kind == FieldKind::Harmonic {
+                    "harmonic"
+                } else {
+                    "biharmonic"
+                }));
+            }
+            let l = laplacian(mesh, opts.laplacian)?;
+            let x = if *kind == FieldKind::Harmonic {
+                dirichlet(&l, &cons)?
+            } else {
+                let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(mesh))?;
+                dirichlet(&b, &cons)?
+            };
+            (x, maxima, minima, cons)
+        }
+        FieldKind::Height(d) => {
+            let len = norm(*d);
+            if !(len > 0.0 && len.is_finite()) {
+                return Err(FieldError::BadDirection);
+            }
+            let x = mesh.positions().iter().map(|p| dot(*p, *d) / len).collect();
+            (x, vec![], vec![], vec![])
+        }
+        FieldKind::Distance => {
+            let mut c = [0.0; 3];
+            for p in mesh.positions() {
+                for k in 0..3 {
+                    c[k] += p[k] / n.max(1) as f64;
+                }
+            }
+            let x = mesh.positions().iter().map(|p| norm(sub(*p, c))).collect();
+            (x, vec![], vec![], vec![])
+        }
+        FieldKind::Eigen(k) => {
+            if *k == 0 {
+                return Err(FieldError::BadEigenIndex);
+            }
+            let l = laplacian(mesh, opts.laplacian)?;
+            let m = lumped_mass(mesh);
+            let pairs = super::eigen::smallest_generalized_eigenpairs(&l, &m, *k, &super::eigen::EigenOptions::default())?;
+            let x = pairs
+                .into_iter()
+                .nth(*k)
+                .map(|p| p.1)
+                .ok_or(FieldError::BadEigenIndex)?;
+            (x, vec![], vec![], vec![])
+        }
+        FieldKind::Values(v) => {
+            if v.len() != n {
+                return Err(FieldError::WrongLength {
+                    expected: n,
+                    found: v.len(),
+                });
+            }
+            (v.clone(), vec![], vec![], vec![])
+        }
+    };
+    if let Some(v) = values.iter().position(|x| !x.is_finite()) {
+        return Err(FieldError::NonFinite { vertex: v });
+    }
+    let (lo, hi) = values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if !(hi > lo) {
+        return Err(FieldError::Constant);
+    }
+    Ok(Field {
+        values,
+        maxima,
+        minima,
+        constraints: cons,
+        name: kind.name(),
+    })
+}

@@ -1,0 +1,21 @@
+//! Guiding fields: discrete operators, sparse solvers and the scalar functions that drive the
+//! layout.
+//!
+//! - [`solver`]: sparse symmetric matrices, Cholesky (factor once, solve many), Dirichlet
+//!   elimination.
+//! - [`eigen`]: smallest generalized eigenpairs `L φ = λ M φ` (shift-invert).
+//! - [`laplacian`]: cotangent / clamped / uniform Laplacians and the lumped mass.
+//! - [`geodesic`]: edge-graph distances, diameter endpoints, farthest-point sampling.
+//! - [`fields`]: harmonic, bi-harmonic, height, eigen, distance and user fields.
+//! - [`simple`]: symbolic perturbation so no two vertices share a value.
+
+pub mod eigen;
+pub mod fields;
+pub mod geodesic;
+pub mod laplacian;
+pub mod simple;
+pub mod solver;
+
+pub use fields::{Anchor, Field, FieldError, FieldKind, FieldOptions, compute_field};
+pub use laplacian::LaplacianKind;
+pub use simple::SimpleFunction;

@@ -1,0 +1,94 @@
+//! Making a function *simple*: no two vertices share a value.
+//!
+//! Ties are broken by symbolic perturbation on the vertex index: `f(u) < f(v)` is read as
+//! `(f(u), u) < (f(v), v)`, i.e. `f + ε·index` for an infinitesimal `ε`. The perturbation is
+//! then made concrete: values are visited in that order and any value not strictly greater
+//! than its predecessor is raised to the next representable `f64` above it. The result keeps
+//! the order of the symbolic perturbation exactly, with real values every later stage
+//! (contour interpolation) can use, and never adds random noise.
+
+use crate::mesh::VertexId;
+
+/// A simple function: strictly ordered values with their rank.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimpleFunction {
+    /// Values, pairwise distinct, ordered as `(original value, index)`.
+    pub values: Vec<f64>,
+    /// `rank[v]`: position of `v` in ascending order.
+    pub rank: Vec<u32>,
+    /// Vertices in ascending order.
+    pub order: Vec<VertexId>,
+    /// How many values had to be nudged to break ties.
+    pub ties_broken: usize,
+}
+
+impl SimpleFunction {
+    /// Makes `values` simple (see the module documentation). Non-finite values must have
+    /// been rejected before.
+    pub fn new(values: &[f64]) -> Self {
+        let mut order: Vec<u32> = (0..values.len() as u32).collect();
+        order.sort_unstable_by(|&a, &b| {
+            values[a as usize]
+                .total_cmp(&values[b as usize])
+                .then(a.cmp(&b))
+        });
+        Self::from_order(values, order)
+    }
+
+    /// Makes `values` simple following a given ascending `order` of vertices (a permutation),
+    /// raising values where they do not increase along it.
+    pub fn from_order(values: &[f64], order: Vec<u32>) -> Self {
+        let mut out = values.to_vec();
+        let mut rank = vec![0u32; values.len()];
+        let mut ties = 0;
+        let mut prev = f64::NEG_INFINITY;
+        for (r, &v) in order.iter().enumerate() {
+            rank[v as usize] = r as u32;
+            let x = &mut out[v as usize];
+            if !(*x > prev) {
+                *x = prev.next_up();
+                ties += 1;
+            }
+            prev = *x;
+        }
+        Self {
+            values: out,
+            rank,
+            order: order.into_iter().map(VertexId).collect(),
+            ties_broken: ties,
+        }
+    }
+
+    /// Whether `a` is below `b`.
+    #[inline]
+    pub fn below(&self, a: VertexId, b: VertexId) -> bool {
+        self.rank[a.idx()] < self.rank[b.idx()]
+    }
+
+    /// Number of vertices.
+    pub fn len(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Whether there are no vertices.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ties_break_by_index_and_values_become_distinct() {
+        let f = SimpleFunction::new(&[1.0, 0.0, 1.0, 1.0, -2.0]);
+        assert_eq!(f.order, vec![VertexId(4), VertexId(1), VertexId(0), VertexId(2), VertexId(3)]);
+        assert!(f.values[0] < f.values[2] && f.values[2] < f.values[3]);
+        assert_eq!(f.values[0], 1.0);
+        assert_eq!(f.ties_broken, 2);
+        for w in f.order.windows(2) {
+            assert!(f.values[w[0].idx()] < f.values[w[1].idx()]);
+        }
+    }
+}

@@ -1,0 +1,1178 @@
+//! Sparse symmetric linear algebra: symmetric matrices, sparse Cholesky
+//! (factor once, solve many) and Dirichlet-constrained solves.
+//!
+//! This module knows nothing about meshes. It works on plain `n × n`
+//! symmetric matrices given by triplets and wraps [`faer`]'s supernodal /
+//! simplicial sparse Cholesky with an AMD fill-reducing ordering. All faer
+//! calls run with [`faer::Par::Seq`]: callers parallelize at a higher level
+//! (e.g. independent solves of a shared [`Cholesky`] across rayon tasks;
+//! [`Cholesky`] and [`DirichletSolver`] are `Send + Sync`).
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use thiserror::Error;
+
+/// Errors of the sparse solver and eigen solver layers.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SolverError {
+    /// A vector or matrix had the wrong length / dimension.
+    #[error("dimension mismatch: expected {expected}, found {found}")]
+    DimensionMismatch {
+        /// Expected length.
+        expected: usize,
+        /// Length that was provided.
+        found: usize,
+    },
+    /// An index (triplet row/column or constrained index) is `>= n`.
+    #[error("index {index} out of range for dimension {n}")]
+    IndexOutOfRange {
+        /// Offending index.
+        index: usize,
+        /// Matrix dimension.
+        n: usize,
+    },
+    /// A matrix entry or input value is NaN or infinite.
+    #[error("non-finite value at ({row}, {col})")]
+    NonFinite {
+        /// Row of the entry (or position in the input vector).
+        row: usize,
+        /// Column of the entry (0 for vectors).
+        col: usize,
+    },
+    /// Full-storage input was not symmetric.
+    #[error("matrix is not symmetric at ({row}, {col})")]
+    NotSymmetric {
+        /// Row of the first asymmetric entry found.
+        row: usize,
+        /// Column of the first asymmetric entry found.
+        col: usize,
+    },
+    /// The matrix is not (numerically) positive definite: Cholesky met a
+    /// non-positive pivot, or the factor is numerically singular.
+    #[error("matrix is not positive definite (or is numerically singular)")]
+    NotPositiveDefinite,
+    /// The same index was constrained twice in a Dirichlet problem.
+    #[error("index {index} is constrained more than once")]
+    DuplicateConstraint {
+        /// Index listed more than once.
+        index: usize,
+    },
+    /// A connected block of free unknowns has no coupling to any constrained
+    /// index and zero row sums, so the reduced system is singular.
+    #[error("free index {vertex} lies in a component without constraints (singular system)")]
+    UnconstrainedComponent {
+        /// One free index of the offending component.
+        vertex: usize,
+    },
+    /// A lumped mass entry is not finite and strictly positive.
+    #[error("mass entry {index} is not finite and positive")]
+    InvalidMass {
+        /// Offending position in the mass vector.
+        index: usize,
+    },
+    /// More eigenpairs were requested than the dimension allows.
+    #[error("requested {requested} eigenpairs but the dimension is {n}")]
+    TooManyEigenpairs {
+        /// Number of eigenpairs requested (k + 1).
+        requested: usize,
+        /// Matrix dimension.
+        n: usize,
+    },
+    /// An invalid option value was given.
+    #[error("invalid option: {0}")]
+    InvalidOption(&'static str),
+    /// The iterative eigensolver did not reach the tolerance.
+    #[error("eigensolver did not converge after {iterations} iterations (residual {residual:e})")]
+    NotConverged {
+        /// Number of block iterations performed.
+        iterations: usize,
+        /// Largest relative residual among the wanted pairs at exit.
+        residual: f64,
+    },
+    /// Workspace allocation failed.
+    #[error("out of memory")]
+    OutOfMemory,
+    /// Other internal error reported by faer.
+    #[error("internal linear algebra error: {0}")]
+    Internal(String),
+}
+
+/// Sparse symmetric `n × n` matrix in compressed-column form with **full**
+/// storage (both triangles stored, rows sorted within each column, no
+/// duplicates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SymmetricMatrix {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+}
+
+/// Builds a CSC matrix from (row, col, value) entries, summing duplicates.
+/// Entries must already be validated (in range, finite).
+fn build_csc(n: usize, entries: &[(usize, usize, f64)]) -> SymmetricMatrix {
+    let mut count = vec![0usize; n + 1];
+    for &(_, j, _) in entries {
+        count[j + 1] += 1;
+    }
+    for j in 0..n {
+        count[j + 1] += count[j];
+    }
+    let mut next = count.clone();
+    let mut rows = vec![0usize; entries.len()];
+    let mut vals = vec![0.0f64; entries.len()];
+    for &(i, j, v) in entries {
+        let p = next[j];
+        rows[p] = i;
+        vals[p] = v;
+        next[j] += 1;
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::with_capacity(entries.len());
+    let mut values = Vec::with_capacity(entries.len());
+    col_ptr.push(0);
+    let mut scratch: Vec<(usize, f64)> = Vec::new();
+    for j in 0..n {
+        scratch.clear();
+        scratch.extend(
+            rows[count[j]..count[j + 1]]
+                .iter()
+                .copied()
+                .zip(vals[count[j]..count[j + 1]].iter().copied()),
+        );
+        scratch.sort_unstable_by_key(|&(i, _)| i);
+        for &(i, v) in &scratch {
+            match row_idx.last() {
+                Some(&last) if last == i && row_idx.len() > col_ptr[j] => {
+                    if let Some(lv) = values.last_mut() {
+                        *lv += v;
+                    }
+                }
+                _ => {
+                    row_idx.push(i);
+                    values.push(v);
+                }
+            }
+        }
+        col_ptr.push(row_idx.len());
+    }
+    SymmetricMatrix {
+        n,
+        col_ptr,
+        row_idx,
+        values,
+    }
+}
+
+fn check_entries(n: usize, entries: &[(usize, usize, f64)]) -> Result<(), SolverError> {
+    for &(i, j, v) in entries {
+        if i >= n {
+            return Err(SolverError::IndexOutOfRange { index: i, n });
+        }
+        if j >= n {
+            return Err(SolverError::IndexOutOfRange { index: j, n });
+        }
+        if !v.is_finite() {
+            return Err(SolverError::NonFinite { row: i, col: j });
+        }
+    }
+    Ok(())
+}
+
+fn check_len(expected: usize, found: usize) -> Result<(), SolverError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(SolverError::DimensionMismatch { expected, found })
+    }
+}
+
+/// Checks that a lumped mass vector has length `n` and positive finite entries.
+pub(crate) fn check_mass(n: usize, mass: &[f64]) -> Result<(), SolverError> {
+    check_len(n, mass.len())?;
+    match mass.iter().position(|&m| !(m.is_finite() && m > 0.0)) {
+        Some(index) => Err(SolverError::InvalidMass { index }),
+        None => Ok(()),
+    }
+}
+
+impl SymmetricMatrix {
+    /// Builds a symmetric matrix from triplets giving **each unordered pair
+    /// once**: an off-diagonal `(i, j, v)` adds `v` to both `(i, j)` and
+    /// `(j, i)` (orientation may be mixed freely, e.g. the upper triangle, the
+    /// lower triangle, or any mix); a diagonal `(i, i, v)` adds `v` once.
+    /// Duplicates are summed.
+    pub fn from_triangle_triplets(
+        n: usize,
+        triplets: &[(usize, usize, f64)],
+    ) -> Result<Self, SolverError> {
+        check_entries(n, triplets)?;
+        let mut full = Vec::with_capacity(2 * triplets.len());
+        for &(i, j, v) in triplets {
+            full.push((i, j, v));
+            if i != j {
+                full.push((j, i, v));
+            }
+        }
+        Ok(build_csc(n, &full))
+    }
+
+    /// Builds a symmetric matrix from triplets of the **full** matrix (both
+    /// `(i, j)` and `(j, i)` given). Duplicates are summed; the result must be
+    /// symmetric up to a relative tolerance of `1e-12`, otherwise
+    /// [`SolverError::NotSymmetric`]. Tiny asymmetries are averaged away.
+    pub fn from_full_triplets(
+        n: usize,
+        triplets: &[(usize, usize, f64)],
+    ) -> Result<Self, SolverError> {
+        check_entries(n, triplets)?;
+        let mut m = build_csc(n, triplets);
+        let t = m.transpose();
+        // Same pattern and values (within tolerance) as the transpose.
+        if t.col_ptr != m.col_ptr || t.row_idx != m.row_idx {
+            let (row, col) = m.first_pattern_difference(&t);
+            return Err(SolverError::NotSymmetric { row, col });
+        }
+        for j in 0..n {
+            for p in m.col_ptr[j]..m.col_ptr[j + 1] {
+                let (a, b) = (m.values[p], t.values[p]);
+                if (a - b).abs() > 1e-12 * a.abs().max(b.abs()) {
+                    return Err(SolverError::NotSymmetric {
+                        row: m.row_idx[p],
+                        col: j,
+                    });
+                }
+                m.values[p] = 0.5 * (a + b);
+            }
+        }
+        Ok(m)
+    }
+
+    /// Builds the weighted graph Laplacian `L = D − W` from undirected edges
+    /// `(u, v, w)` (each edge once; duplicates summed; self-loops ignored).
+    /// `L` is positive semidefinite when all weights are positive.
+    pub fn from_laplacian_edges(
+        n: usize,
+        edges: &[(usize, usize, f64)],
+    ) -> Result<Self, SolverError> {
+        check_entries(n, edges)?;
+        let mut full = Vec::with_capacity(4 * edges.len() + n);
+        for i in 0..n {
+            full.push((i, i, 0.0));
+        }
+        for &(u, v, w) in edges {
+            if u == v {
+                continue;
+            }
+            full.push((u, v, -w));
+            full.push((v, u, -w));
+            full.push((u, u, w));
+            full.push((v, v, w));
+        }
+        Ok(build_csc(n, &full))
+    }
+
+    /// Diagonal matrix with the given entries.
+    pub fn from_diagonal(diag: &[f64]) -> Result<Self, SolverError> {
+        let entries: Vec<_> = diag.iter().enumerate().map(|(i, &v)| (i, i, v)).collect();
+        check_entries(diag.len(), &entries)?;
+        Ok(build_csc(diag.len(), &entries))
+    }
+
+    /// Dimension `n`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored entries (full storage, both triangles).
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Entry `(i, j)` (0 if not stored or out of range).
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        if i >= self.n || j >= self.n {
+            return 0.0;
+        }
+        let (rows, vals) = self.col(j);
+        match rows.binary_search(&i) {
+            Ok(p) => vals[p],
+            Err(_) => 0.0,
+        }
+    }
+
+    /// Row indices and values of column `j` (equal to row `j` by symmetry).
+    /// Panics-free: an out-of-range `j` yields empty slices.
+    pub fn col(&self, j: usize) -> (&[usize], &[f64]) {
+        if j >= self.n {
+            return (&[], &[]);
+        }
+        let r = self.col_ptr[j]..self.col_ptr[j + 1];
+        (&self.row_idx[r.clone()], &self.values[r])
+    }
+
+    /// The diagonal as a dense vector.
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.n).map(|j| self.get(j, j)).collect()
+    }
+
+    /// Sum of diagonal entries.
+    pub fn trace(&self) -> f64 {
+        self.diagonal().iter().sum()
+    }
+
+    /// Infinity norm (maximum absolute row sum).
+    pub fn norm_inf(&self) -> f64 {
+        (0..self.n)
+            .map(|j| self.col(j).1.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    /// `y = A x`.
+    pub fn mul_vec(&self, x: &[f64]) -> Result<Vec<f64>, SolverError> {
+        let mut y = vec![0.0; self.n];
+        self.mul_vec_into(x, &mut y)?;
+        Ok(y)
+    }
+
+    /// `y = A x` into a caller-provided buffer (`x`, `y` of length `n`).
+    pub fn mul_vec_into(&self, x: &[f64], y: &mut [f64]) -> Result<(), SolverError> {
+        check_len(self.n, x.len())?;
+        check_len(self.n, y.len())?;
+        // Symmetric: (A x)_j = sum_i A_ij x_i over column j.
+        for (j, yj) in y.iter_mut().enumerate() {
+            let (rows, vals) = self.col(j);
+            *yj = rows.iter().zip(vals).map(|(&i, &v)| v * x[i]).sum();
+        }
+        Ok(())
+    }
+
+    /// `A + diag(d)` (`d` of length `n`).
+    pub fn add_diagonal(&self, d: &[f64]) -> Result<Self, SolverError> {
+        check_len(self.n, d.len())?;
+        if let Some(i) = d.iter().position(|v| !v.is_finite()) {
+            return Err(SolverError::NonFinite { row: i, col: i });
+        }
+        let mut entries = self.triplets();
+        entries.extend(d.iter().enumerate().map(|(i, &v)| (i, i, v)));
+        Ok(build_csc(self.n, &entries))
+    }
+
+    /// All stored entries as full-storage triplets.
+    pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
+        let mut out = Vec::with_capacity(self.nnz());
+        for j in 0..self.n {
+            let (rows, vals) = self.col(j);
+            out.extend(rows.iter().zip(vals).map(|(&i, &v)| (i, j, v)));
+        }
+        out
+    }
+
+    /// Bi-Laplacian `L M⁻¹ L` for a symmetric `L` and a positive diagonal
+    /// (lumped) mass vector `M`. The result is exactly symmetric (the lower
+    /// triangle is computed and mirrored). Use it with [`DirichletSolver`] for
+    /// bi-harmonic problems.
+    pub fn bilaplacian(l: &SymmetricMatrix, mass: &[f64]) -> Result<Self, SolverError> {
+        let n = l.n;
+        check_mass(n, mass)?;
+        let mut acc = vec![0.0f64; n];
+        let mut mark = vec![usize::MAX; n];
+        let mut touched: Vec<usize> = Vec::new();
+        let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+        for j in 0..n {
+            touched.clear();
+            let (krows, kvals) = l.col(j);
+            for (&k, &lkj) in krows.iter().zip(kvals) {
+                let s = lkj / mass[k];
+                let (irows, ivals) = l.col(k);
+                // Only i >= j (lower triangle); rows are sorted.
+                let start = irows.partition_point(|&i| i < j);
+                for (&i, &lik) in irows[start..].iter().zip(&ivals[start..]) {
+                    if mark[i] != j {
+                        mark[i] = j;
+                        acc[i] = 0.0;
+                        touched.push(i);
+                    }
+                    acc[i] += lik * s;
+                }
+            }
+            for &i in &touched {
+                entries.push((i, j, acc[i]));
+            }
+        }
+        Self::from_triangle_triplets(n, &entries)
+    }
+
+    /// Principal submatrix on `idx` (must be sorted ascending, unique, in
+    /// range — guaranteed by callers in this crate).
+    fn principal_submatrix(&self, idx: &[usize], local: &[usize]) -> Self {
+        let m = idx.len();
+        let mut col_ptr = Vec::with_capacity(m + 1);
+        let mut row_idx = Vec::new();
+        let mut values = Vec::new();
+        col_ptr.push(0);
+        for &j in idx {
+            let (rows, vals) = self.col(j);
+            for (&i, &v) in rows.iter().zip(vals) {
+                let li = local[i];
+                if li != usize::MAX {
+                    row_idx.push(li);
+                    values.push(v);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        SymmetricMatrix {
+            n: m,
+            col_ptr,
+            row_idx,
+            values,
+        }
+    }
+
+    fn transpose(&self) -> Self {
+        let mut entries = Vec::with_capacity(self.nnz());
+        for j in 0..self.n {
+            let (rows, vals) = self.col(j);
+            entries.extend(rows.iter().zip(vals).map(|(&i, &v)| (j, i, v)));
+        }
+        build_csc(self.n, &entries)
+    }
+
+    fn first_pattern_difference(&self, other: &Self) -> (usize, usize) {
+        for j in 0..self.n {
+            let (a, _) = self.col(j);
+            let (b, _) = other.col(j);
+            if a != b {
+                let row = a
+                    .iter()
+                    .zip(b)
+                    .find(|(x, y)| x != y)
+                    .map(|(x, _)| *x)
+                    .or_else(|| a.get(b.len()).copied())
+                    .or_else(|| b.get(a.len()).copied())
+                    .unwrap_or(0);
+                return (row, j);
+            }
+        }
+        (0, 0)
+    }
+
+    /// Borrowed faer view (full storage, sorted, no duplicates).
+    pub fn as_faer(&self) -> SparseColMatRef<'_, usize, f64> {
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        SparseColMatRef::new(sym, &self.values)
+    }
+}
+
+/// Deterministic pseudo-random value in `[-1, 1)` (splitmix64 hash).
+pub(crate) fn hash_unit(i: usize, salt: u64) -> f64 {
+    let mut z = (i as u64)
+        .wrapping_add(salt.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
+/// Condition-number lower bound above which a factor is reported as
+/// numerically singular.
+const SINGULAR_CONDITION: f64 = 1e14;
+
+/// Sparse Cholesky factor `A = P^T L L^T P` (AMD ordering), computed once and
+/// reused for any number of right-hand sides.
+#[derive(Debug)]
+pub struct Cholesky {
+    n: usize,
+    /// `None` only for `n == 0`.
+    symbolic: Option<SymbolicCholesky<usize>>,
+    values: Vec<f64>,
+}
+
+fn mem_buffer(req: StackReq) -> Result<MemBuffer, SolverError> {
+    MemBuffer::try_new(req).map_err(|_| SolverError::OutOfMemory)
+}
+
+impl Cholesky {
+    /// Factors a symmetric positive definite matrix (symbolic analysis with
+    /// AMD ordering, then numeric factorization, sequential).
+    ///
+    /// Returns [`SolverError::NotPositiveDefinite`] if a non-positive pivot
+    /// is met, or if a cheap condition estimate (one extra solve) exceeds
+    /// `1e14`, i.e. the matrix is numerically singular (e.g. a Laplacian
+    /// without constraints).
+    pub fn factor(a: &SymmetricMatrix) -> Result<Self, SolverError> {
+        let n = a.n;
+        if n == 0 {
+            return Ok(Self {
+                n,
+                symbolic: None,
+                values: Vec::new(),
+            });
+        }
+        let mat = a.as_faer();
+        let symbolic = factorize_symbolic_cholesky(
+            mat.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
+        let mut values = vec![0.0f64; symbolic.len_val()];
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let mut buf = mem_buffer(req)?;
+        let res = symbolic.factorize_numeric_llt::<f64>(
+            &mut values,
+            mat,
+            Side::Lower,
+            LltRegularization::default(),
+            Par::Seq,
+            MemStack::new(&mut buf),
+            Default::default(),
+        );
+        // The low-level API reports the *dense* `LltError` (only
+        // `NonPositivePivot`), not `faer::sparse::linalg::LltError`.
+        if res.is_err() {
+            return Err(SolverError::NotPositiveDefinite);
+        }
+        drop(buf);
+        let chol = Self {
+            n,
+            symbolic: Some(symbolic),
+            values,
+        };
+        // Cheap singularity detection: ||A|| ||A^{-1} b|| / ||b|| is a lower
+        // bound on cond_inf(A).
+        let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.5 * hash_unit(i, 7)).collect();
+        let x = chol.solve(&b)?;
+        let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let bmax = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let est = a.norm_inf() * xmax / bmax;
+        if !est.is_finite() || est > SINGULAR_CONDITION {
+            return Err(SolverError::NotPositiveDefinite);
+        }
+        Ok(chol)
+    }
+
+    /// Dimension `n`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Solves `A x = rhs` in place (`rhs` of length `n`).
+    pub fn solve_in_place(&self, rhs: &mut [f64]) -> Result<(), SolverError> {
+        self.solve_many_in_place(rhs, 1)
+    }
+
+    /// Returns `A⁻¹ rhs`.
+    pub fn solve(&self, rhs: &[f64]) -> Result<Vec<f64>, SolverError> {
+        let mut x = rhs.to_vec();
+        self.solve_in_place(&mut x)?;
+        Ok(x)
+    }
+
+    /// Solves for `ncols` right-hand sides stored column-major in `rhs`
+    /// (length `n * ncols`), in place, in one blocked pass.
+    pub fn solve_many_in_place(&self, rhs: &mut [f64], ncols: usize) -> Result<(), SolverError> {
+        check_len(self.n.saturating_mul(ncols), rhs.len())?;
+        if self.n == 0 || ncols == 0 {
+            return Ok(());
+        }
+        let mat = MatMut::from_column_major_slice_mut(rhs, self.n, ncols);
+        self.solve_mat_in_place(mat)
+    }
+
+    /// Solves `A X = B` in place for a faer matrix `B` with `n` rows.
+    pub fn solve_mat_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolverError> {
+        check_len(self.n, rhs.nrows())?;
+        let Some(symbolic) = &self.symbolic else {
+            return Ok(());
+        };
+        if rhs.ncols() == 0 {
+            return Ok(());
+        }
+        let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq);
+        let mut buf = mem_buffer(req)?;
+        LltRef::<'_, usize, f64>::new(symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        Ok(())
+    }
+}
+
+/// Dirichlet solver for `L x = b` with prescribed values at constrained
+/// indices: the free block `L_FF` is factored once in [`DirichletSolver::new`];
+/// each [`DirichletSolver::solve`] is then two triangular solves.
+///
+/// `L` must be symmetric, and `L_FF` positive definite (true for a graph
+/// Laplacian with positive weights when every connected component has at
+/// least one constraint, and for the bi-Laplacian `L M⁻¹ L` likewise).
+#[derive(Debug)]
+pub struct DirichletSolver {
+    n: usize,
+    constrained: Vec<usize>,
+    free: Vec<usize>,
+    /// Coupling `L_FC` as (free local, constrained local, value).
+    coupling: Vec<(usize, usize, f64)>,
+    factor: Cholesky,
+}
+
+impl DirichletSolver {
+    /// Eliminates the `constrained` indices and factors the free block.
+    ///
+    /// Errors: an index `>= n` → [`SolverError::IndexOutOfRange`]; an index
+    /// listed twice → [`SolverError::DuplicateConstraint`] (duplicates are
+    /// rejected, not merged, so that conflicting values cannot be given);
+    /// a free component with no coupling to a constraint and zero row sums →
+    /// [`SolverError::UnconstrainedComponent`]; otherwise a non-PD free block
+    /// → [`SolverError::NotPositiveDefinite`]. Having no free index at all is
+    /// valid (solves just return the constrained values).
+    pub fn new(l: &SymmetricMatrix, constrained: &[usize]) -> Result<Self, SolverError> {
+        let n = l.n;
+        let mut local = vec![0usize; n]; // 0 = free (temporarily), 1 = constrained
+        for &c in constrained {
+            if c >= n {
+                return Err(SolverError::IndexOutOfRange { index: c, n });
+            }
+            if local[c] == 1 {
+                return Err(SolverError::DuplicateConstraint { index: c });
+            }
+            local[c] = 1;
+        }
+        let mut cpos = vec![usize::MAX; n];
+        for (k, &c) in constrained.iter().enumerate() {
+            cpos[c] = k;
+        }
+        let free: Vec<usize> = (0..n).filter(|&i| local[i] == 0).collect();
+        let mut flocal = vec![usize::MAX; n];
+        for (k, &f) in free.iter().enumerate() {
+            flocal[f] = k;
+        }
+        check_free_components(l, &free, &flocal)?;
+        let mut coupling = Vec::new();
+        for &c in constrained {
+            let (rows, vals) = l.col(c);
+            for (&i, &v) in rows.iter().zip(vals) {
+                if flocal[i] != usize::MAX && v != 0.0 {
+                    coupling.push((flocal[i], cpos[c], v));
+                }
+            }
+        }
+        let sub = l.principal_submatrix(&free, &flocal);
+        let factor = Cholesky::factor(&sub)?;
+        Ok(Self {
+            n,
+            constrained: constrained.to_vec(),
+            free,
+            coupling,
+            factor,
+        })
+    }
+
+    /// Dimension `n` of the full problem.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Constrained indices, in the order given to [`DirichletSolver::new`]
+    /// (the order of `values` in [`DirichletSolver::solve`]).
+    pub fn constrained(&self) -> &[usize] {
+        &self.constrained
+    }
+
+    /// Free indices, ascending.
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// Solves `L x = rhs` on the free rows with `x[constrained[k]] =
+    /// values[k]`, returning the full `n`-vector.
+    ///
+    /// `rhs` (if given) has length `n`; its entries at constrained indices are
+    /// ignored. `None` means a zero right-hand side (harmonic /
+    /// bi-harmonic interpolation).
+    pub fn solve(&self, values: &[f64], rhs: Option<&[f64]>) -> Result<Vec<f64>, SolverError> {
+        let mut out = self.solve_many(&[values], rhs.map(|r| vec![r]).as_deref())?;
+        Ok(out.pop().unwrap_or_default())
+    }
+
+    /// Batched [`DirichletSolver::solve`]: one blocked triangular solve for
+    /// all value sets. `rhs`, if given, must have one entry per value set.
+    pub fn solve_many(
+        &self,
+        values: &[&[f64]],
+        rhs: Option<&[&[f64]]>,
+    ) -> Result<Vec<Vec<f64>>, SolverError> {
+        let k = values.len();
+        if let Some(r) = rhs {
+            check_len(k, r.len())?;
+            for rr in r {
+                check_len(self.n, rr.len())?;
+            }
+        }
+        let nf = self.free.len();
+        let mut b = vec![0.0f64; nf * k];
+        for (col, vals) in values.iter().enumerate() {
+            check_len(self.constrained.len(), vals.len())?;
+            if let Some(p) = vals.iter().position(|v| !v.is_finite()) {
+                return Err(SolverError::NonFinite { row: p, col });
+            }
+            let bc = &mut b[col * nf..(col + 1) * nf];
+            if let Some(r) = rhs.and_then(|r| r.get(col)) {
+                for (bi, &f) in bc.iter_mut().zip(&self.free) {
+                    *bi = r[f];
+                }
+            }
+            for &(fi, ci, v) in &self.coupling {
+                bc[fi] -= v * vals[ci];
+            }
+        }
+        self.factor.solve_many_in_place(&mut b, k)?;
+        let mut out = Vec::with_capacity(k);
+        for (col, vals) in values.iter().enumerate() {
+            let mut x = vec![0.0f64; self.n];
+            for (&c, &v) in self.constrained.iter().zip(vals.iter()) {
+                x[c] = v;
+            }
+            for (&f, &v) in self.free.iter().zip(&b[col * nf..(col + 1) * nf]) {
+                x[f] = v;
+            }
+            out.push(x);
+        }
+        Ok(out)
+    }
+}
+
+/// Rejects free components that are decoupled from all constraints and have
+/// (numerically) zero row sums: their indicator vector is a null vector.
+fn check_free_components(
+    l: &SymmetricMatrix,
+    free: &[usize],
+    flocal: &[usize],
+) -> Result<(), SolverError> {
+    let mut seen = vec![false; free.len()];
+    let mut stack = Vec::new();
+    for start in 0..free.len() {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut anchored = false;
+        while let Some(u) = stack.pop() {
+            let (rows, vals) = l.col(free[u]);
+            let mut sum = 0.0;
+            let mut abs = 0.0;
+            for (&i, &v) in rows.iter().zip(vals) {
+                sum += v;
+                abs += v.abs();
+                if v == 0.0 {
+                    continue;
+                }
+                let li = flocal[i];
+                if li == usize::MAX {
+                    anchored = true;
+                } else if !seen[li] {
+                    seen[li] = true;
+                    stack.push(li);
+                }
+            }
+            if sum.abs() > 1e-10 * abs {
+                anchored = true;
+            }
+        }
+        if !anchored {
+            return Err(SolverError::UnconstrainedComponent {
+                vertex: free[start],
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn grid_edges(nx: usize, ny: usize) -> Vec<(usize, usize, f64)> {
+        let mut e = Vec::new();
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = y * nx + x;
+                if x + 1 < nx {
+                    e.push((i, i + 1, 1.0));
+                }
+                if y + 1 < ny {
+                    e.push((i, i + nx, 1.0));
+                }
+            }
+        }
+        e
+    }
+
+    fn path(n: usize) -> SymmetricMatrix {
+        let e: Vec<_> = (0..n - 1).map(|i| (i, i + 1, 1.0)).collect();
+        SymmetricMatrix::from_laplacian_edges(n, &e).expect("path")
+    }
+
+    fn dense(a: &SymmetricMatrix) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; a.n()]; a.n()];
+        for (i, j, v) in a.triplets() {
+            d[i][j] += v;
+        }
+        d
+    }
+
+    fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+        let n = b.len();
+        for c in 0..n {
+            let p = (c..n)
+                .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+                .expect("nonempty");
+            a.swap(c, p);
+            b.swap(c, p);
+            for r in c + 1..n {
+                let f = a[r][c] / a[c][c];
+                for k in c..n {
+                    a[r][k] -= f * a[c][k];
+                }
+                b[r] -= f * b[c];
+            }
+        }
+        let mut x = vec![0.0; n];
+        for r in (0..n).rev() {
+            let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
+            x[r] = (b[r] - s) / a[r][r];
+        }
+        x
+    }
+
+    #[test]
+    fn triplet_forms_agree_and_duplicates_sum() {
+        let tri = SymmetricMatrix::from_triangle_triplets(
+            3,
+            &[
+                (0, 0, 2.0),
+                (1, 0, -1.0),
+                (0, 1, -0.5),
+                (1, 1, 3.0),
+                (2, 2, 1.0),
+                (2, 2, 1.0),
+            ],
+        )
+        .expect("tri");
+        let full = SymmetricMatrix::from_full_triplets(
+            3,
+            &[
+                (0, 0, 2.0),
+                (1, 0, -1.5),
+                (0, 1, -1.5),
+                (1, 1, 3.0),
+                (2, 2, 2.0),
+            ],
+        )
+        .expect("full");
+        assert_eq!(tri, full);
+        assert_eq!(tri.get(0, 1), -1.5);
+        assert_eq!(tri.get(2, 2), 2.0);
+        assert_eq!(tri.nnz(), 5);
+        assert_eq!(
+            tri.mul_vec(&[1.0, 1.0, 1.0]).expect("mv"),
+            vec![0.5, 1.5, 2.0]
+        );
+        assert_eq!(tri.trace(), 7.0);
+    }
+
+    #[test]
+    fn construction_errors() {
+        assert_eq!(
+            SymmetricMatrix::from_triangle_triplets(2, &[(0, 2, 1.0)]),
+            Err(SolverError::IndexOutOfRange { index: 2, n: 2 })
+        );
+        assert_eq!(
+            SymmetricMatrix::from_triangle_triplets(2, &[(0, 1, f64::NAN)]),
+            Err(SolverError::NonFinite { row: 0, col: 1 })
+        );
+        assert!(matches!(
+            SymmetricMatrix::from_full_triplets(2, &[(0, 1, 1.0)]),
+            Err(SolverError::NotSymmetric { .. })
+        ));
+        assert!(matches!(
+            SymmetricMatrix::from_full_triplets(2, &[(0, 1, 1.0), (1, 0, 2.0)]),
+            Err(SolverError::NotSymmetric { .. })
+        ));
+        let a = path(3);
+        assert_eq!(
+            a.mul_vec(&[1.0]),
+            Err(SolverError::DimensionMismatch {
+                expected: 3,
+                found: 1
+            })
+        );
+    }
+
+    #[test]
+    fn laplacian_rows_sum_to_zero() {
+        let l = SymmetricMatrix::from_laplacian_edges(100, &grid_edges(10, 10)).expect("grid");
+        let y = l.mul_vec(&[1.0; 100]).expect("mv");
+        assert!(y.iter().all(|v| v.abs() < 1e-14));
+        assert_eq!(l.get(0, 0), 2.0);
+        assert_eq!(l.get(11, 11), 4.0);
+        assert_eq!(l.get(0, 1), -1.0);
+    }
+
+    #[test]
+    fn random_spd_matches_dense_solve() {
+        for (seed, n) in [(1u64, 1usize), (2, 5), (3, 40), (4, 200)] {
+            // A = B^T B + I with sparse random B, assembled by triangle.
+            let mut trips = Vec::new();
+            let cols: Vec<Vec<(usize, f64)>> = (0..n)
+                .map(|r| {
+                    (0..3)
+                        .map(|t| {
+                            let c = ((hash_unit(r * 3 + t, seed) + 1.0) * 0.5 * n as f64) as usize;
+                            (c.min(n - 1), hash_unit(r * 7 + t, seed + 100))
+                        })
+                        .collect()
+                })
+                .collect();
+            for row in &cols {
+                for &(a, va) in row {
+                    for &(b, vb) in row {
+                        if a >= b {
+                            trips.push((a, b, va * vb));
+                        }
+                    }
+                }
+            }
+            for i in 0..n {
+                trips.push((i, i, 1.0));
+            }
+            let a = SymmetricMatrix::from_triangle_triplets(n, &trips).expect("a");
+            let chol = Cholesky::factor(&a).expect("spd");
+            let b: Vec<f64> = (0..n).map(|i| hash_unit(i, seed + 9)).collect();
+            let x = chol.solve(&b).expect("solve");
+            let xd = dense_solve(dense(&a), b.clone());
+            for (u, v) in x.iter().zip(&xd) {
+                assert!((u - v).abs() < 1e-10 * (1.0 + v.abs()), "{u} vs {v}");
+            }
+            // Multiple right-hand sides in one call.
+            let mut many = b.clone();
+            many.extend(b.iter().map(|v| 2.0 * v));
+            chol.solve_many_in_place(&mut many, 2).expect("many");
+            for i in 0..n {
+                assert!((many[i] - x[i]).abs() < 1e-12 * (1.0 + x[i].abs()));
+                assert!((many[n + i] - 2.0 * x[i]).abs() < 1e-12 * (1.0 + x[i].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn not_positive_definite_detected() {
+        // Indefinite.
+        let a =
+            SymmetricMatrix::from_triangle_triplets(2, &[(0, 0, 1.0), (1, 1, -1.0)]).expect("a");
+        assert_eq!(
+            Cholesky::factor(&a).err(),
+            Some(SolverError::NotPositiveDefinite)
+        );
+        // Singular PSD: graph Laplacians (path, grid) without constraints.
+        assert_eq!(
+            Cholesky::factor(&path(50)).err(),
+            Some(SolverError::NotPositiveDefinite)
+        );
+        let g = SymmetricMatrix::from_laplacian_edges(10_000, &grid_edges(100, 100)).expect("g");
+        assert_eq!(
+            Cholesky::factor(&g).err(),
+            Some(SolverError::NotPositiveDefinite)
+        );
+        // Zero matrix.
+        let z = SymmetricMatrix::from_triangle_triplets(3, &[]).expect("z");
+        assert_eq!(
+            Cholesky::factor(&z).err(),
+            Some(SolverError::NotPositiveDefinite)
+        );
+    }
+
+    #[test]
+    fn cholesky_dimension_errors_and_empty() {
+        let chol = Cholesky::factor(&path(4).add_diagonal(&[1.0; 4]).expect("d")).expect("c");
+        assert!(matches!(
+            chol.solve(&[1.0; 3]),
+            Err(SolverError::DimensionMismatch { .. })
+        ));
+        assert!(matches!(
+            chol.solve_many_in_place(&mut [1.0; 7], 2),
+            Err(SolverError::DimensionMismatch { .. })
+        ));
+        let empty = SymmetricMatrix::from_triangle_triplets(0, &[]).expect("e");
+        let c0 = Cholesky::factor(&empty).expect("c0");
+        assert_eq!(c0.solve(&[]).expect("s"), Vec::<f64>::new());
+    }
+
+    #[test]
+    fn dirichlet_path_gives_linear_interpolant() {
+        let n = 101;
+        let l = path(n);
+        let d = DirichletSolver::new(&l, &[n - 1, 0]).expect("dir");
+        let x = d.solve(&[3.0, -1.0], None).expect("solve");
+        for (i, v) in x.iter().enumerate() {
+            let t = i as f64 / (n - 1) as f64;
+            assert!((v - (-1.0 + 4.0 * t)).abs() < 1e-12, "{i}: {v}");
+        }
+        assert_eq!(x[0], -1.0);
+        assert_eq!(x[n - 1], 3.0);
+        // With a right-hand side: -u'' = 1 discretely -> quadratic.
+        let rhs = vec![1.0; n];
+        let x = d.solve(&[0.0, 0.0], Some(&rhs)).expect("solve rhs");
+        let r = l.mul_vec(&x).expect("mv");
+        for i in 1..n - 1 {
+            assert!((r[i] - 1.0).abs() < 1e-9);
+        }
+        // Batched solve agrees.
+        let many = d
+            .solve_many(&[&[3.0, -1.0], &[1.0, 1.0]], None)
+            .expect("many");
+        assert!(many[1].iter().all(|v| (v - 1.0).abs() < 1e-12));
+        assert_eq!(d.free().len(), n - 2);
+        assert_eq!(d.constrained(), &[n - 1, 0]);
+    }
+
+    #[test]
+    fn dirichlet_grid_harmonic_reproduces_linear_function() {
+        let (nx, ny) = (30, 20);
+        let l = SymmetricMatrix::from_laplacian_edges(nx * ny, &grid_edges(nx, ny)).expect("g");
+        let boundary: Vec<usize> = (0..nx * ny)
+            .filter(|&i| i % nx == 0 || i % nx == nx - 1 || i / nx == 0 || i / nx == ny - 1)
+            .collect();
+        let f = |i: usize| 2.0 * (i % nx) as f64 - 0.5 * (i / nx) as f64 + 1.0;
+        let vals: Vec<f64> = boundary.iter().map(|&i| f(i)).collect();
+        let d = DirichletSolver::new(&l, &boundary).expect("dir");
+        let x = d.solve(&vals, None).expect("solve");
+        for (i, v) in x.iter().enumerate() {
+            assert!((v - f(i)).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn dirichlet_errors_and_edge_cases() {
+        let l = path(5);
+        assert_eq!(
+            DirichletSolver::new(&l, &[0, 5]).err(),
+            Some(SolverError::IndexOutOfRange { index: 5, n: 5 })
+        );
+        assert_eq!(
+            DirichletSolver::new(&l, &[1, 1]).err(),
+            Some(SolverError::DuplicateConstraint { index: 1 })
+        );
+        assert_eq!(
+            DirichletSolver::new(&l, &[]).err(),
+            Some(SolverError::UnconstrainedComponent { vertex: 0 })
+        );
+        // Two components, only one constrained.
+        let two = SymmetricMatrix::from_laplacian_edges(4, &[(0, 1, 1.0), (2, 3, 1.0)]).expect("t");
+        assert_eq!(
+            DirichletSolver::new(&two, &[0]).err(),
+            Some(SolverError::UnconstrainedComponent { vertex: 2 })
+        );
+        // Screened problem (L + I) needs no constraint.
+        let screened = l.add_diagonal(&[1.0; 5]).expect("s");
+        assert!(DirichletSolver::new(&screened, &[]).is_ok());
+        // All constrained: no free vertex.
+        let all = DirichletSolver::new(&l, &[4, 3, 2, 1, 0]).expect("all");
+        assert_eq!(
+            all.solve(&[5.0, 4.0, 3.0, 2.0, 1.0], None).expect("s"),
+            vec![1.0, 2.0, 3.0, 4.0, 5.0]
+        );
+        let d = DirichletSolver::new(&l, &[0, 4]).expect("d");
+        assert!(matches!(
+            d.solve(&[1.0], None),
+            Err(SolverError::DimensionMismatch { .. })
+        ));
+        assert!(matches!(
+            d.solve(&[1.0, 2.0], Some(&[0.0; 3])),
+            Err(SolverError::DimensionMismatch { .. })
+        ));
+        assert!(matches!(
+            d.solve(&[1.0, f64::INFINITY], None),
+            Err(SolverError::NonFinite { .. })
+        ));
+        // Indefinite free block.
+        let ind =
+            SymmetricMatrix::from_triangle_triplets(3, &[(0, 0, 1.0), (1, 1, -1.0), (2, 2, 1.0)])
+                .expect("i");
+        assert_eq!(
+            DirichletSolver::new(&ind, &[2]).err(),
+            Some(SolverError::NotPositiveDefinite)
+        );
+    }
+
+    #[test]
+    fn bilaplacian_matches_dense_product_and_solves() {
+        let (nx, ny) = (7, 6);
+        let n = nx * ny;
+        let l = SymmetricMatrix::from_laplacian_edges(n, &grid_edges(nx, ny)).expect("g");
+        let mass: Vec<f64> = (0..n).map(|i| 1.0 + 0.3 * hash_unit(i, 3)).collect();
+        let b = SymmetricMatrix::bilaplacian(&l, &mass).expect("b");
+        let dl = dense(&l);
+        for i in 0..n {
+            for j in 0..n {
+                let e: f64 = (0..n).map(|k| dl[i][k] * dl[k][j] / mass[k]).sum();
+                assert!((b.get(i, j) - e).abs() < 1e-12, "({i},{j})");
+                assert_eq!(b.get(i, j), b.get(j, i));
+            }
+        }
+        assert!(matches!(
+            SymmetricMatrix::bilaplacian(&l, &mass[1..]),
+            Err(SolverError::DimensionMismatch { .. })
+        ));
+        let mut bad = mass.clone();
+        bad[3] = 0.0;
+        assert_eq!(
+            SymmetricMatrix::bilaplacian(&l, &bad).err(),
+            Some(SolverError::InvalidMass { index: 3 })
+        );
+        // Bi-harmonic with point constraints reproduces constants and a
+        // single constraint suffices for a PD free block.
+        let d = DirichletSolver::new(&b, &[0]).expect("one constraint");
+        let x = d.solve(&[2.5], None).expect("s");
+        assert!(x.iter().all(|v| (v - 2.5).abs() < 1e-8));
+        let d = DirichletSolver::new(&b, &[0, n - 1, 20]).expect("three");
+        let x = d.solve(&[0.0, 1.0, 0.3], None).expect("s");
+        let r = b.mul_vec(&x).expect("mv");
+        for f in d.free() {
+            assert!(r[*f].abs() < 1e-9);
+        }
+        // Bi-harmonic on the path: linear functions are bi-harmonic.
+        let p = path(20);
+        let bp = SymmetricMatrix::bilaplacian(&p, &[1.0; 20]).expect("bp");
+        let d = DirichletSolver::new(&bp, &[0, 1, 18, 19]).expect("dp");
+        let x = d.solve(&[0.0, 1.0, 18.0, 19.0], None).expect("s");
+        for (i, v) in x.iter().enumerate() {
+            assert!((v - i as f64).abs() < 1e-8, "{i} {v}");
+        }
+    }
+
+    #[test]
+    fn solvers_are_send_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<Cholesky>();
+        check::<DirichletSolver>();
+        check::<SymmetricMatrix>();
+    }
+}

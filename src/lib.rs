@@ -1,0 +1,20 @@
+//! # topchart
+//!
+//! Function-driven, T-junction-free quad layouts of closed triangle meshes, after
+//! "TopChart: from functions to quadrangulations".
+//!
+//! The crate is layered; each module depends only on those listed before it:
+//!
+//! 1. [`mesh`]: validated half-edge triangle mesh with typed ids and edits (edge/face split).
+//! 2. [`io`]: OBJ, OFF, PLY and STL readers; OBJ and PLY writers.
+//! 3. [`field`]: Laplacians, sparse solvers and guiding fields.
+//! 4. [`topology`]: critical points and the Reeb graph.
+//!
+//! See `ARCHITECTURE.md` for the full picture.
+#![warn(missing_docs)]
+
+pub mod field;
+pub mod io;
+pub mod mesh;
+pub mod pipeline;
+pub mod topology;

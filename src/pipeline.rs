@@ -1,0 +1,232 @@
+//! The stages glued together: load and validate, compute the field, simplify, find critical
+//! points and the Reeb graph, and write the results. The CLI is a thin shell over this.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::field::{Field, FieldError, FieldKind, FieldOptions, SimpleFunction, compute_field};
+use crate::io::{IoError, PlyOut, PlyValues};
+use crate::mesh::{BuildInfo, InvalidMesh, MeshStats, TriMesh, TriangleSoup, shapes, soup_stats};
+use crate::topology::critical::{self, CriticalPoint};
+use crate::topology::{ReebError, ReebGraph, SimplifyReport, simplify};
+
+/// Everything that can go wrong in the pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{0}")]
+    Io(#[from] IoError),
+    /// The input mesh is not a closed connected oriented 2-manifold.
+    #[error("{0}")]
+    Invalid(#[from] InvalidMesh),
+    /// The field could not be computed.
+    #[error("{0}")]
+    Field(#[from] FieldError),
+    /// The Reeb graph could not be computed.
+    #[error("{0}")]
+    Reeb(#[from] ReebError),
+    /// An unknown `builtin:` shape.
+    #[error("unknown built-in mesh '{0}' (known: {known})", known = shapes::BUILTIN_NAMES.join(", "))]
+    UnknownBuiltin(String),
+    /// The output directory exists and holds results.
+    #[error("output directory {0} already holds results; pass --force to overwrite")]
+    OutputExists(String),
+    /// Creating the output directory failed.
+    #[error("cannot create output directory {path}: {error}")]
+    OutputDir {
+        /// The directory.
+        path: String,
+        /// The OS error.
+        error: std::io::Error,
+    },
+}
+
+impl Error {
+    /// Whether the error is the input's fault (exit code 2) rather than ours (1).
+    pub fn is_input_error(&self) -> bool {
+        match self {
+            Error::Io(_) | Error::Invalid(_) | Error::UnknownBuiltin(_) => true,
+            Error::Field(e) => !matches!(e, FieldError::Solver(_)),
+            Error::Reeb(_) => false,
+            Error::OutputExists(_) | Error::OutputDir { .. } => true,
+        }
+    }
+}
+
+/// Reads a soup from a path, or makes a built-in shape for `builtin:NAME`.
+pub fn load_soup(spec: &str) -> Result<TriangleSoup, Error> {
+    if let Some(name) = spec.strip_prefix("builtin:") {
+        return shapes::builtin(name).ok_or_else(|| Error::UnknownBuiltin(name.to_string()));
+    }
+    Ok(crate::io::read_mesh(Path::new(spec))?)
+}
+
+/// A loaded, validated input.
+#[derive(Debug, Clone)]
+pub struct Input {
+    /// The mesh.
+    pub mesh: TriMesh,
+    /// Construction details (dropped vertices, renumbering).
+    pub info: BuildInfo,
+    /// Input statistics.
+    pub stats: MeshStats,
+}
+
+/// Loads and validates an input (optionally keeping only its largest component).
+pub fn load(spec: &str, largest_component: bool) -> Result<Input, Error> {
+    let mut soup = load_soup(spec)?;
+    if largest_component {
+        if let Some(s) = TriMesh::largest_component(&soup) {
+            soup = s;
+        }
+    }
+    let (stats, _) = soup_stats(&soup);
+    let (mesh, info) = TriMesh::from_soup(&soup)?;
+    Ok(Input { mesh, info, stats })
+}
+
+/// Field stage options: the field and its simplification.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FieldConfig {
+    /// The field.
+    pub field: FieldOptions,
+    /// Persistence threshold relative to the range of f; `None` uses the default
+    /// ([`default_persistence`]).
+    pub persistence: Option<f64>,
+}
+
+/// Default persistence threshold: 0 (off) for harmonic and bi-harmonic fields, whose
+/// extrema are chosen; 1% for height, eigen, distance and user fields, which carry noise.
+pub fn default_persistence(kind: &FieldKind) -> f64 {
+    if kind.uses_extrema() { 0.0 } else { 0.01 }
+}
+
+/// Result of the field and topology stages.
+#[derive(Clone, Debug)]
+pub struct Topology {
+    /// The computed field (before simplification).
+    pub field: Field,
+    /// The simple (simplified, tie-broken) function used by every later stage.
+    pub function: SimpleFunction,
+    /// What simplification did, if it ran.
+    pub simplification: Option<SimplifyReport>,
+    /// Critical points in ascending order.
+    pub critical_points: Vec<CriticalPoint>,
+    /// The Reeb graph.
+    pub reeb: ReebGraph,
+    /// Seconds spent computing the field (including simplification).
+    pub field_seconds: f64,
+    /// Seconds spent on critical points and the Reeb graph.
+    pub reeb_seconds: f64,
+}
+
+/// Computes field, critical points and Reeb graph.
+pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
+    let t0 = Instant::now();
+    let field = compute_field(mesh, &cfg.field)?;
+    let mut function = SimpleFunction::new(&field.values);
+    let eps = cfg
+        .persistence
+        .unwrap_or_else(|| default_persistence(&cfg.field.kind));
+    let mut simplification = None;
+    if eps > 0.0 {
+        let keep: Vec<_> = field.constraints.iter().map(|c| c.0).collect();
+        let (g, report) = simplify::simplify(mesh, &function, eps, &keep);
+        function = g;
+        simplification = Some(report);
+    }
+    let field_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let critical_points = critical::critical_points(mesh, &function);
+    let reeb = ReebGraph::compute(mesh, &function)?;
+    let reeb_seconds = t1.elapsed().as_secs_f64();
+    Ok(Topology {
+        field,
+        function,
+        simplification,
+        critical_points,
+        reeb,
+        field_seconds,
+        reeb_seconds,
+    })
+}
+
+/// Creates `dir` (and parents); refuses a directory that already holds any of `files`
+/// unless `force`.
+pub fn prepare_output_dir(dir: &Path, files: &[&str], force: bool) -> Result<(), Error> {
+    if !force && files.iter().any(|f| dir.join(f).exists()) {
+        return Err(Error::OutputExists(dir.display().to_string()));
+    }
+    std::fs::create_dir_all(dir).map_err(|error| Error::OutputDir {
+        path: dir.display().to_string(),
+        error,
+    })
+}
+
+/// `reeb.json`: the critical points and the Reeb graph.
+#[derive(Serialize)]
+struct ReebJson<'a> {
+    format: &'static str,
+    version: u32,
+    field: String,
+    vertices: usize,
+    euler_characteristic: i64,
+    genus: i64,
+    critical_points: &'a [CriticalPoint],
+    simplification: &'a Option<SimplifyReport>,
+    reeb_graph: ReebGraphJson<'a>,
+    timings_s: Timings,
+}
+
+#[derive(Serialize)]
+struct ReebGraphJson<'a> {
+    nodes: &'a [crate::topology::ReebNode],
+    arcs: &'a [crate::topology::ReebArc],
+    loops: i64,
+}
+
+#[derive(Serialize)]
+struct Timings {
+    field: f64,
+    reeb: f64,
+}
+
+/// Writes `field.ply` (vertex properties `f` and `arc`, the Reeb arc of each vertex or
+/// `-1 - node` for critical vertices) and `reeb.json` into `dir`.
+pub fn write_field_outputs(dir: &Path, mesh: &TriMesh, topo: &Topology) -> Result<(), Error> {
+    let faces = mesh.face_indices();
+    let arc: Vec<i32> = topo
+        .reeb
+        .vertex_labels()
+        .into_iter()
+        .map(|x| x.clamp(i32::MIN as i64, i32::MAX as i64) as i32)
+        .collect();
+    let out = PlyOut::new(mesh.positions(), &faces)
+        .vertex_property("f", PlyValues::F64(&topo.function.values))
+        .vertex_property("arc", PlyValues::I32(&arc));
+    let json = ReebJson {
+        format: "topchart-reeb",
+        version: 1,
+        field: topo.field.name.clone(),
+        vertices: mesh.vertex_count(),
+        euler_characteristic: mesh.euler_characteristic(),
+        genus: (2 - mesh.euler_characteristic()) / 2,
+        critical_points: &topo.critical_points,
+        simplification: &topo.simplification,
+        reeb_graph: ReebGraphJson {
+            nodes: &topo.reeb.nodes,
+            arcs: &topo.reeb.arcs,
+            loops: topo.reeb.loops(),
+        },
+        timings_s: Timings {
+            field: topo.field_seconds,
+            reeb: topo.reeb_seconds,
+        },
+    };
+    let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+    crate::io::write_ply(&dir.join("field.ply"), &out, Default::default())?;
+    crate::io::write_text(&dir.join("reeb.json"), &text)?;
+    Ok(())
+}

@@ -1,0 +1,104 @@
+//! Critical points of a simple PL function, classified from each vertex's link.
+//!
+//! Walking the one-ring of `v` counter-clockwise, mark each neighbour upper or lower. With
+//! `c` sign changes: `c = 0` and all upper is a minimum, all lower a maximum; `c = 2` is
+//! regular; `c = 2 + 2m` is a saddle of multiplicity `m`. On a closed surface
+//! `#max + #min − Σ m = χ`.
+
+use serde::Serialize;
+
+use crate::field::SimpleFunction;
+use crate::mesh::{TriMesh, VertexId};
+
+/// The kind of a vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CriticalKind {
+    /// Not critical.
+    Regular,
+    /// Local minimum.
+    Minimum,
+    /// Local maximum.
+    Maximum,
+    /// Saddle (its multiplicity is in [`CriticalPoint::multiplicity`]).
+    Saddle,
+}
+
+/// A critical vertex.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CriticalPoint {
+    /// The vertex.
+    pub vertex: VertexId,
+    /// Its kind.
+    pub kind: CriticalKind,
+    /// Saddle multiplicity `m` (1 for simple saddles, 0 for extrema).
+    pub multiplicity: u32,
+    /// Its function value.
+    pub value: f64,
+}
+
+/// Kind and multiplicity of `v` (interior vertices; boundary vertices count as regular).
+pub fn classify(mesh: &TriMesh, f: &SimpleFunction, v: VertexId) -> (CriticalKind, u32) {
+    if mesh.is_boundary_vertex(v) {
+        return (CriticalKind::Regular, 0);
+    }
+    let r = f.rank[v.idx()];
+    let mut first = None;
+    let mut prev = false;
+    let mut changes = 0u32;
+    let mut any_upper = false;
+    for u in mesh.neighbors(v) {
+        let up = f.rank[u.idx()] > r;
+        any_upper |= up;
+        match first {
+            None => first = Some(up),
+            Some(_) => {
+                if up != prev {
+                    changes += 1;
+                }
+            }
+        }
+        prev = up;
+    }
+    if let Some(fu) = first {
+        if fu != prev {
+            changes += 1;
+        }
+    }
+    match changes {
+        0 if any_upper => (CriticalKind::Minimum, 0),
+        0 => (CriticalKind::Maximum, 0),
+        2 => (CriticalKind::Regular, 0),
+        c => (CriticalKind::Saddle, (c - 2) / 2),
+    }
+}
+
+/// All critical points, in ascending order of the function.
+pub fn critical_points(mesh: &TriMesh, f: &SimpleFunction) -> Vec<CriticalPoint> {
+    f.order
+        .iter()
+        .filter_map(|&v| {
+            let (kind, m) = classify(mesh, f, v);
+            (kind != CriticalKind::Regular).then_some(CriticalPoint {
+                vertex: v,
+                kind,
+                multiplicity: m,
+                value: f.values[v.idx()],
+            })
+        })
+        .collect()
+}
+
+/// Counts `(minima, maxima, saddles counted with multiplicity)`.
+pub fn count(points: &[CriticalPoint]) -> (usize, usize, usize) {
+    let mut c = (0, 0, 0);
+    for p in points {
+        match p.kind {
+            CriticalKind::Minimum => c.0 += 1,
+            CriticalKind::Maximum => c.1 += 1,
+            CriticalKind::Saddle => c.2 += p.multiplicity as usize,
+            CriticalKind::Regular => {}
+        }
+    }
+    c
+}

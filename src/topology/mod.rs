@@ -1,0 +1,13 @@
+//! Critical points and the Reeb graph of a simple piecewise-linear function.
+//!
+//! - [`critical`]: link-based classification (max, min, saddle with multiplicity).
+//! - [`simplify`]: persistence-driven cancellation of noisy extremum–saddle pairs.
+//! - [`reeb`]: the Reeb graph by a level-set sweep; every vertex assigned to a node or arc.
+
+pub mod critical;
+pub mod reeb;
+pub mod simplify;
+
+pub use critical::{CriticalKind, CriticalPoint, classify, critical_points};
+pub use reeb::{ReebArc, ReebError, ReebGraph, ReebNode, ReebPlace};
+pub use simplify::{SimplifyReport, simplify};
