@@ -12,6 +12,10 @@
 //!
 //! See `ARCHITECTURE.md` for the full picture.
 #![warn(missing_docs)]
+// `!(x > y)` is used on purpose: it is also true for NaN, which is what input checks want.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Mesh code indexes several parallel arrays by the same element index.
+#![allow(clippy::needless_range_loop)]
 
 pub mod field;
 pub mod io;

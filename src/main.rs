@@ -111,7 +111,11 @@ fn parse_kind(s: &str, property: &str) -> Result<FieldKind, Error> {
                     "z" => [0.0, 0.0, 1.0],
                     _ => match d.parse::<Anchor>() {
                         Ok(Anchor::Point(p)) => p,
-                        _ => return Err(bad(format!("height direction '{d}' is not x, y, z or X,Y,Z"))),
+                        _ => {
+                            return Err(bad(format!(
+                                "height direction '{d}' is not x, y, z or X,Y,Z"
+                            )));
+                        }
                     },
                 })
             } else if let Some(k) = s.strip_prefix("eigen:") {

@@ -77,10 +77,8 @@ pub struct Input {
 /// Loads and validates an input (optionally keeping only its largest component).
 pub fn load(spec: &str, largest_component: bool) -> Result<Input, Error> {
     let mut soup = load_soup(spec)?;
-    if largest_component {
-        if let Some(s) = TriMesh::largest_component(&soup) {
-            soup = s;
-        }
+    if largest_component && let Some(s) = TriMesh::largest_component(&soup) {
+        soup = s;
     }
     let (stats, _) = soup_stats(&soup);
     let (mesh, info) = TriMesh::from_soup(&soup)?;

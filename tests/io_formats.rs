@@ -41,7 +41,12 @@ fn manifest() -> Vec<(String, usize, usize, String)> {
 
 fn assert_sequential_faces(s: &TriangleSoup) {
     assert_eq!(s.triangles.len(), s.source_face.len());
-    assert!(s.source_face.iter().enumerate().all(|(i, &f)| f as usize == i));
+    assert!(
+        s.source_face
+            .iter()
+            .enumerate()
+            .all(|(i, &f)| f as usize == i)
+    );
 }
 
 #[test]
@@ -63,7 +68,11 @@ fn shared_meshes_match_manifest() {
                 Ok(s) => {
                     assert_eq!(s.positions.len(), v, "{file} vertices");
                     assert_eq!(s.source_face.last().map(|&x| x as usize + 1), Some(f));
-                    assert!(s.source_face.windows(2).all(|w| w[1] == w[0] || w[1] == w[0] + 1));
+                    assert!(
+                        s.source_face
+                            .windows(2)
+                            .all(|w| w[1] == w[0] || w[1] == w[0] + 1)
+                    );
                 }
                 Err(e) => {
                     let msg = e.to_string();
@@ -96,7 +105,7 @@ fn sample_mesh() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
         [0.0, 0.0, 0.0],
         [1.0 / 3.0, -0.0, 1e-300],
         [0.1 + 0.2, 1e300, -2.5],
-        [f64::MIN_POSITIVE / 4.0, 123456789.123456789, -1.0 / 7.0],
+        [f64::MIN_POSITIVE / 4.0, 123_456_789.123_456_8, -1.0 / 7.0],
         [std::f64::consts::PI, std::f64::consts::E, 1.0],
     ];
     let triangles = vec![[0, 1, 2], [0, 2, 3], [1, 3, 4], [4, 2, 0]];
@@ -110,7 +119,11 @@ fn round_trips_obj_and_ply() {
     let horse = read_mesh(&meshes_dir().join("horse.ply")).unwrap();
     for (name, pos, tris) in [
         ("sample", pos.as_slice(), tris.as_slice()),
-        ("horse", horse.positions.as_slice(), horse.triangles.as_slice()),
+        (
+            "horse",
+            horse.positions.as_slice(),
+            horse.triangles.as_slice(),
+        ),
     ] {
         let obj = dir.join(format!("{name}.obj"));
         write_obj(&obj, pos, tris).unwrap();
@@ -154,7 +167,10 @@ fn quads_and_polygons_written_and_fanned() {
     let obj = dir.join("quads.obj");
     write_obj(&obj, &pos, &quads).unwrap();
     let s = read_mesh(&obj).unwrap();
-    assert_eq!(s.triangles, vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]]);
+    assert_eq!(
+        s.triangles,
+        vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]]
+    );
     assert_eq!(s.source_face, vec![0, 0, 1, 1]);
     let text = std::fs::read_to_string(&obj).unwrap();
     assert!(text.contains("\nf 1 2 5 4\n"), "{text}");
@@ -194,7 +210,10 @@ fn ply_properties_and_validation() {
         assert!(g2.iter().zip(&g).all(|(a, &b)| *a == f64::from(b)));
         assert_eq!(read_scalar_file(&path, "f").unwrap(), f);
         let s = read_ply(&bytes).unwrap();
-        assert_eq!((s.positions.as_slice(), s.triangles.as_slice()), (&pos[..], &tris[..]));
+        assert_eq!(
+            (s.positions.as_slice(), s.triangles.as_slice()),
+            (&pos[..], &tris[..])
+        );
     }
     // Length mismatch: an error, and nothing is created.
     let path = dir.join("bad.ply");
@@ -244,7 +263,11 @@ fn obj_variants() {
     read_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 1e-9\nv 0 1 0\nf 1 2 3 4\n").unwrap();
     // Too few vertices, bad numbers, bad indices.
     let e = read_obj(b"v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap_err();
-    assert!(e.to_string().starts_with("face 0 (line 3) has only 2 vertices"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("face 0 (line 3) has only 2 vertices"),
+        "{e}"
+    );
     let e = read_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 O.5\n").unwrap_err();
     assert_eq!(e.to_string(), "line 3: cannot parse number \"O.5\"");
     let e = read_obj(b"v 0 0 0\nf 1 2 -3\n").unwrap_err();
@@ -254,7 +277,10 @@ fn obj_variants() {
     assert!(s.positions[0][0].is_nan() && s.positions[1][0].is_infinite());
     assert_eq!(s.triangles.len(), 2);
     assert!(matches!(read_obj(b""), Err(IoError::Empty)));
-    assert!(matches!(read_obj(b"# nothing\nv 0 0 0\n"), Err(IoError::NoFaces)));
+    assert!(matches!(
+        read_obj(b"# nothing\nv 0 0 0\n"),
+        Err(IoError::NoFaces)
+    ));
 }
 
 #[test]
@@ -270,7 +296,8 @@ fn off_variants() {
     assert_eq!(s.source_face, vec![0, 0]);
     let s = read_off(b"NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n").unwrap();
     assert_eq!(s.positions[2], [0.0, 1.0, 0.0]);
-    let e = read_off(b"OFF\n5 1 0\n0 0 0\n2 0 0\n0.5 0.5 0\n0 2 0\n0 0 0\n4 0 1 2 3\n").unwrap_err();
+    let e =
+        read_off(b"OFF\n5 1 0\n0 0 0\n2 0 0\n0.5 0.5 0\n0 2 0\n0 0 0\n4 0 1 2 3\n").unwrap_err();
     assert_eq!(e.to_string(), "face 0 (line 8) is a non-convex polygon");
     let e = read_off(b"OFF\n3498 7000 0\n0 0 0\n1 0 0\n").unwrap_err();
     assert_eq!(
@@ -289,7 +316,12 @@ fn big_endian_ply() -> Vec<u8> {
     let mut b = b"ply\nformat binary_big_endian 1.0\ncomment extra elements everywhere\nobj_info x\nelement camera 1\nproperty float view_x\nproperty list uint8 int32 tags\nelement vertex 4\nproperty float32 x\nproperty uchar flags\nproperty float y\nproperty double z\nproperty list ushort float junk\nproperty ushort quality\nelement material 2\nproperty uchar r\nproperty short s\nelement face 2\nproperty list uchar uchar vertex_indices\nproperty int chart\nproperty list uint uint more\nelement tail 1\nproperty list char char t\nend_header\n".to_vec();
     b.extend(1.5f32.to_be_bytes());
     b.extend([2, 0, 0, 0, 1, 0, 0, 0, 2]);
-    let pts = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let pts = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
     for (i, p) in pts.iter().enumerate() {
         b.extend(p[0].to_be_bytes());
         b.push(0xAB);
@@ -319,14 +351,22 @@ fn ply_big_endian_extra_properties_and_elements() {
     let s = read_ply(&b).unwrap();
     assert_eq!(
         s.positions,
-        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0]
+        ]
     );
     assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3]]);
     assert_eq!(
         read_ply_vertex_property(&b, "quality").unwrap(),
         vec![77.0; 4]
     );
-    assert_eq!(read_ply_vertex_property(&b, "flags").unwrap(), vec![171.0; 4]);
+    assert_eq!(
+        read_ply_vertex_property(&b, "flags").unwrap(),
+        vec![171.0; 4]
+    );
     let e = read_ply_vertex_property(&b, "junk").unwrap_err();
     assert!(e.to_string().contains("no scalar property \"junk\""), "{e}");
     for cut in 0..b.len() {
@@ -385,7 +425,13 @@ fn stl_ascii_and_binary_weld() {
     let s = read_stl(stl_ascii()).unwrap();
     assert_eq!(
         s.positions,
-        vec![[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, -0.0], [0.0, 0.0, 1.0]]
+        vec![
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, -0.0],
+            [0.0, 0.0, 1.0]
+        ]
     );
     assert_eq!(s.triangles, vec![[0, 1, 2], [2, 1, 3], [0, 2, 4]]);
     assert_sequential_faces(&s);
@@ -401,15 +447,28 @@ fn stl_ascii_and_binary_weld() {
         assert_eq!(t.positions, s.positions);
         assert_eq!(t.triangles, s.triangles);
         let e = read_stl(&b[..b.len() - 7]).unwrap_err();
-        assert!(e.to_string().contains("binary STL declares 3 triangles"), "{e}");
+        assert!(
+            e.to_string().contains("binary STL declares 3 triangles"),
+            "{e}"
+        );
     }
     // Near-equal coordinates are not welded.
-    let b = stl_binary(b"x", &[[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[1e-30, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]]);
+    let b = stl_binary(
+        b"x",
+        &[
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            [[1e-30, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        ],
+    );
     assert_eq!(read_stl(&b).unwrap().positions.len(), 4);
-    assert!(matches!(read_stl(&stl_binary(b"x", &[])), Err(IoError::NoFaces)));
+    assert!(matches!(
+        read_stl(&stl_binary(b"x", &[])),
+        Err(IoError::NoFaces)
+    ));
     let e = read_stl(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\nendsolid\n").unwrap_err();
     assert!(e.to_string().contains("facet 0 has 2 vertices"), "{e}");
-    let e = read_stl(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0,5\n").unwrap_err();
+    let e = read_stl(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0,5\n")
+        .unwrap_err();
     assert_eq!(e.to_string(), "line 5: cannot parse number \"0,5\"");
     // Cut anywhere before "endsolid": an error.
     let a = stl_ascii();
@@ -459,7 +518,10 @@ fn read_mesh_dispatch() {
     let p = dir.join("bad.off");
     std::fs::write(&p, b"OFF\n9 9 0\n").unwrap();
     let e = read_mesh(&p).unwrap_err().to_string();
-    assert!(e.starts_with(&format!("{}: truncated file", p.display())), "{e}");
+    assert!(
+        e.starts_with(&format!("{}: truncated file", p.display())),
+        "{e}"
+    );
     assert!(!e.contains('\n'));
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -514,11 +576,20 @@ fn corrupted_files_never_panic() {
         seed
     };
     let mut inputs: Vec<(MeshFormat, Vec<u8>)> = vec![
-        (MeshFormat::Ply, std::fs::read(meshes_dir().join("bob_small.ply")).unwrap()),
-        (MeshFormat::Off, std::fs::read(meshes_dir().join("eightsim.off")).unwrap()),
+        (
+            MeshFormat::Ply,
+            std::fs::read(meshes_dir().join("bob_small.ply")).unwrap(),
+        ),
+        (
+            MeshFormat::Off,
+            std::fs::read(meshes_dir().join("eightsim.off")).unwrap(),
+        ),
         (MeshFormat::Ply, big_endian_ply()),
         (MeshFormat::Stl, stl_ascii().to_vec()),
-        (MeshFormat::Obj, b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -1 -2 -3\n".to_vec()),
+        (
+            MeshFormat::Obj,
+            b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -1 -2 -3\n".to_vec(),
+        ),
     ];
     let (p, t) = sample_mesh();
     let mut buf = Vec::new();
@@ -555,7 +626,10 @@ fn hostile_headers_fail_fast() {
         for count in ["1000000000000", "4294967295", "18446744073709551615"] {
             let e = read_ply(&tiny_ply(format, count)).unwrap_err();
             let msg = e.to_string();
-            assert!(msg.contains("truncated") || msg.contains("exceeds"), "{msg}");
+            assert!(
+                msg.contains("truncated") || msg.contains("exceeds"),
+                "{msg}"
+            );
             assert!(read_ply_vertex_property(&tiny_ply(format, count), "x").is_err());
         }
     }
@@ -574,8 +648,16 @@ fn hostile_headers_fail_fast() {
     stl.extend(u32::MAX.to_le_bytes());
     stl.extend([0u8; 100]);
     let e = read_stl(&stl).unwrap_err();
-    assert!(e.to_string().contains("binary STL declares 4294967295 triangles"), "{e}");
-    assert!(start.elapsed() < Duration::from_secs(2), "{:?}", start.elapsed());
+    assert!(
+        e.to_string()
+            .contains("binary STL declares 4294967295 triangles"),
+        "{e}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        start.elapsed()
+    );
 }
 
 #[test]
@@ -594,7 +676,10 @@ fn long_lines_are_handled() {
     let mut junk = b"v 0 0 ".to_vec();
     junk.resize(n, b'z');
     let e = read_obj(&junk).unwrap_err().to_string();
-    assert!(e.len() < 200 && e.starts_with("line 1: cannot parse number"), "{e}");
+    assert!(
+        e.len() < 200 && e.starts_with("line 1: cannot parse number"),
+        "{e}"
+    );
     let mut face = b"v 0 0 0\nf 1 1 ".to_vec();
     face.resize(n, b'9');
     let e = read_obj(&face).unwrap_err().to_string();

@@ -170,11 +170,11 @@ fn resolve(mesh: &TriMesh, a: Anchor) -> Result<VertexId, FieldError> {
     }
 }
 
+/// Maxima, minima and all Dirichlet constraints `(vertex, value)`.
+pub type Constraints = (Vec<VertexId>, Vec<VertexId>, Vec<(VertexId, f64)>);
+
 /// The Dirichlet constraints of a harmonic/bi-harmonic field, with the diameter default.
-pub fn constraints(
-    mesh: &TriMesh,
-    opts: &FieldOptions,
-) -> Result<(Vec<VertexId>, Vec<VertexId>, Vec<(VertexId, f64)>), FieldError> {
+pub fn constraints(mesh: &TriMesh, opts: &FieldOptions) -> Result<Constraints, FieldError> {
     let mut maxima: Vec<VertexId> = opts
         .maxima
         .iter()
@@ -220,10 +220,7 @@ pub fn constraints(
 /// Solves a Dirichlet problem for `matrix` with two steps of iterative refinement (so the
 /// solution is accurate to near machine precision, which keeps the maximum principle exact
 /// in flat regions).
-fn dirichlet(
-    matrix: &SymmetricMatrix,
-    cons: &[(VertexId, f64)],
-) -> Result<Vec<f64>, FieldError> {
+fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f64>, FieldError> {
     let idx: Vec<usize> = cons.iter().map(|c| c.0.idx()).collect();
     let vals: Vec<f64> = cons.iter().map(|c| c.1).collect();
     let solver = DirichletSolver::new(matrix, &idx)?;
@@ -255,11 +252,13 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
             let (maxima, minima, cons) = constraints(mesh, opts)?;
             let first = cons.first().map(|c| c.1);
             if first.is_none() || cons.iter().all(|c| Some(c.1) == first) {
-                return Err(FieldError::TooFewConstraints(if *kind == FieldKind::Harmonic {
-                    "harmonic"
-                } else {
-                    "biharmonic"
-                }));
+                return Err(FieldError::TooFewConstraints(
+                    if *kind == FieldKind::Harmonic {
+                        "harmonic"
+                    } else {
+                        "biharmonic"
+                    },
+                ));
             }
             let l = laplacian(mesh, opts.laplacian)?;
             let x = if *kind == FieldKind::Harmonic {
@@ -294,7 +293,12 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
             }
             let l = laplacian(mesh, opts.laplacian)?;
             let m = lumped_mass(mesh);
-            let pairs = super::eigen::smallest_generalized_eigenpairs(&l, &m, *k, &super::eigen::EigenOptions::default())?;
+            let pairs = super::eigen::smallest_generalized_eigenpairs(
+                &l,
+                &m,
+                *k,
+                &super::eigen::EigenOptions::default(),
+            )?;
             let x = pairs
                 .into_iter()
                 .nth(*k)
@@ -317,7 +321,9 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
     }
     let (lo, hi) = values
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     if !(hi > lo) {
         return Err(FieldError::Constant);
     }

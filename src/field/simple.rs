@@ -83,7 +83,16 @@ mod tests {
     #[test]
     fn ties_break_by_index_and_values_become_distinct() {
         let f = SimpleFunction::new(&[1.0, 0.0, 1.0, 1.0, -2.0]);
-        assert_eq!(f.order, vec![VertexId(4), VertexId(1), VertexId(0), VertexId(2), VertexId(3)]);
+        assert_eq!(
+            f.order,
+            vec![
+                VertexId(4),
+                VertexId(1),
+                VertexId(0),
+                VertexId(2),
+                VertexId(3)
+            ]
+        );
         assert!(f.values[0] < f.values[2] && f.values[2] < f.values[3]);
         assert_eq!(f.values[0], 1.0);
         assert_eq!(f.ties_broken, 2);

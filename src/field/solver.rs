@@ -848,8 +848,9 @@ mod tests {
             b.swap(c, p);
             for r in c + 1..n {
                 let f = a[r][c] / a[c][c];
-                for k in c..n {
-                    a[r][k] -= f * a[c][k];
+                let pivot = a[c].clone();
+                for (x, p) in a[r][c..].iter_mut().zip(&pivot[c..]) {
+                    *x -= f * p;
                 }
                 b[r] -= f * b[c];
             }
@@ -1041,8 +1042,8 @@ mod tests {
         let rhs = vec![1.0; n];
         let x = d.solve(&[0.0, 0.0], Some(&rhs)).expect("solve rhs");
         let r = l.mul_vec(&x).expect("mv");
-        for i in 1..n - 1 {
-            assert!((r[i] - 1.0).abs() < 1e-9);
+        for v in &r[1..n - 1] {
+            assert!((v - 1.0).abs() < 1e-9);
         }
         // Batched solve agrees.
         let many = d

@@ -3,9 +3,19 @@
 //! Readers turn OBJ, OFF, PLY (ascii / binary little / big endian) and STL (ascii / binary)
 //! into a [`TriangleSoup`] without validating it: indices of plain triangles are not
 //! range-checked and NaN/inf coordinates are kept, so that mesh validation can report
-//! defects with file vertex and face numbers. Polygons are fan-triangulated only when planar
-//! and convex (see the `polygon` rule in [`read_obj`]'s module docs); `source_face` maps
-//! every triangle to its file face.
+//! defects with file vertex and face numbers. `source_face` maps every triangle to its file
+//! face (0-based, the numbering used in every error message).
+//!
+//! Polygons (more than three vertices, in OBJ, OFF and PLY) are fan-triangulated only when
+//! * planar: every vertex within `1e-6 × d` of the best-fit plane (centroid + Newell normal),
+//!   `d` being the polygon's bounding-box diagonal, and
+//! * convex: every boundary turn is a left turn up to `1e-6` rad (collinear vertices are
+//!   allowed, reflex corners and spikes are not) and the turns add up to one full turn;
+//!
+//! otherwise the reader fails with [`FaceProblem::NonPlanar`], [`FaceProblem::NonConvex`] or
+//! [`FaceProblem::Degenerate`] (zero area) naming the face. The fan apex is chosen to avoid
+//! zero-area triangles next to collinear vertices. Polygons with non-finite coordinates are
+//! fanned unchecked, for validation to report the vertex.
 //!
 //! Readers never panic and never reserve memory from an unchecked header count: every count
 //! is compared with what the remaining bytes can hold before anything is allocated.
@@ -118,10 +128,16 @@ mod tests {
 
     #[test]
     fn dispatch() {
-        assert_eq!(MeshFormat::from_path(Path::new("a/B.PlY")), Some(MeshFormat::Ply));
+        assert_eq!(
+            MeshFormat::from_path(Path::new("a/B.PlY")),
+            Some(MeshFormat::Ply)
+        );
         assert_eq!(MeshFormat::from_path(Path::new("a.gltf")), None);
         let e = read_mesh(Path::new("mesh.gltf")).unwrap_err();
-        assert!(e.to_string().contains("unknown mesh file extension \"gltf\""));
+        assert!(
+            e.to_string()
+                .contains("unknown mesh file extension \"gltf\"")
+        );
         let e = read_mesh(Path::new("/nonexistent/x.obj")).unwrap_err();
         assert!(e.to_string().starts_with("/nonexistent/x.obj: "));
     }

@@ -196,7 +196,10 @@ mod tests {
         let e = read_obj(b"v 0 0 0\nf 0 1 1\n").unwrap_err();
         assert!(e.to_string().contains("invalid vertex index 0"));
         let e = read_obj(b"v 0 0 0\nf 1 1\n").unwrap_err();
-        assert!(e.to_string().starts_with("face 0 (line 2) has only 2 vertices"));
+        assert!(
+            e.to_string()
+                .starts_with("face 0 (line 2) has only 2 vertices")
+        );
         assert!(matches!(read_obj(b"  \n"), Err(IoError::Empty)));
         assert!(matches!(read_obj(b"v 1 2 3\n"), Err(IoError::NoFaces)));
         assert!(read_obj(b"v 0 0 0\nf 1/x 1 1\n").is_err());

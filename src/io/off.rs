@@ -55,7 +55,11 @@ pub fn read_off(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
         if dim != 3 {
             return Err(IoError::Unsupported(format!(
                 "nOFF dimension {dim} (only 3-dimensional meshes{} are supported)",
-                if expected == 4 { " with homogeneous w" } else { "" }
+                if expected == 4 {
+                    " with homogeneous w"
+                } else {
+                    ""
+                }
             )));
         }
     }
@@ -91,10 +95,7 @@ pub fn read_off(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
         for c in p.iter_mut().take(dims) {
             let tok = toks.next().ok_or_else(|| IoError::Syntax {
                 line,
-                message: format!(
-                    "vertex {} needs {dims} coordinates",
-                    positions.len()
-                ),
+                message: format!("vertex {} needs {dims} coordinates", positions.len()),
             })?;
             *c = f64_at(tok, line)?;
         }
@@ -168,7 +169,10 @@ mod tests {
             .unwrap();
         assert_eq!(s.positions.len(), 4);
         assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-        let s = read_off(b"COFF 3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2\n").unwrap();
+        let s = read_off(
+            b"COFF 3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2\n",
+        )
+        .unwrap();
         assert_eq!(s.positions[1], [1.0, 0.0, 0.0]);
         let s = read_off(b"NOFF\n3 1\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n").unwrap();
         assert_eq!(s.triangles.len(), 1);

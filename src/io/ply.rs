@@ -167,10 +167,7 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
                     other => {
                         return Err(err(
                             line,
-                            format!(
-                                "unknown format {:?}",
-                                snippet(other.unwrap_or_default())
-                            ),
+                            format!("unknown format {:?}", snippet(other.unwrap_or_default())),
                         ));
                     }
                 });
@@ -251,6 +248,10 @@ trait Body {
     fn skip_fixed(&mut self, _stride: usize, _count: u64) -> Option<Result<(), u64>> {
         None
     }
+    /// Binary only: the next `len` bytes (consumed) and the byte order (`true` = big).
+    fn take(&mut self, _len: usize) -> Option<(&[u8], bool)> {
+        None
+    }
 }
 
 struct Bin<'a> {
@@ -286,6 +287,12 @@ impl Body for Bin<'_> {
 
     fn min_bytes(&self, el: &Element) -> usize {
         el.min_size()
+    }
+
+    fn take(&mut self, len: usize) -> Option<(&[u8], bool)> {
+        let b = self.data.get(self.pos..self.pos.checked_add(len)?)?;
+        self.pos += len;
+        Some((b, self.big))
     }
 
     fn skip_fixed(&mut self, stride: usize, count: u64) -> Option<Result<(), u64>> {
@@ -370,8 +377,11 @@ fn cap(el: &Element, body: &impl Body) -> usize {
 }
 
 /// Decode a list count or index: a non-negative integral value.
+#[inline]
 fn as_index(v: f64) -> Option<u64> {
-    (v >= 0.0 && v.fract() == 0.0 && v <= u64::MAX as f64).then_some(v as u64)
+    // Integral values up to 2^53 only (beyond that f64 cannot tell them apart anyway).
+    let u = v as u64; // saturating; NaN -> 0
+    ((0.0..=9_007_199_254_740_992.0).contains(&v) && u as f64 == v).then_some(u)
 }
 
 fn walk<B: Body>(body: &mut B, header: &Header, want: &Want<'_>) -> Result<Extracted, IoError> {
@@ -414,16 +424,48 @@ fn walk<B: Body>(body: &mut B, header: &Header, want: &Want<'_>) -> Result<Extra
                     })
                 })
                 .transpose()?;
-            if let Some(stride) = el.fixed_size() {
+            let binary = matches!(header.format, Format::Binary { .. });
+            let fixed = el.fixed_size().filter(|_| binary);
+            if let Some(stride) = fixed {
                 let have = body.remaining() / stride.max(1);
-                if matches!(header.format, Format::Binary { .. }) && (have as u64) < el.count {
+                if (have as u64) < el.count {
                     return Err(truncated(el, have as u64));
                 }
             }
             let n = cap(el, body);
             let mut positions = Vec::with_capacity(if xyz.is_some() { n } else { 0 });
             let mut prop = Vec::with_capacity(if extra.is_some() { n } else { 0 });
-            for i in 0..el.count {
+            // Binary fixed-size records: decode straight from the record bytes.
+            let block = fixed.and_then(|stride| {
+                let len = stride.checked_mul(usize::try_from(el.count).ok()?)?;
+                body.take(len).map(|(b, big)| (b, big, stride))
+            });
+            if let Some((block, big, stride)) = block {
+                // (offset, type) of every scalar property.
+                let mut fields = Vec::with_capacity(el.props.len());
+                let mut off = 0;
+                for pr in &el.props {
+                    if let Kind::Scalar(ty) = pr.kind {
+                        fields.push((off, ty));
+                        off += ty.size();
+                    }
+                }
+                let get = |rec: &[u8], j: usize| {
+                    fields.get(j).map_or(0.0, |&(o, ty): &(usize, Scalar)| {
+                        rec.get(o..o + ty.size()).map_or(0.0, |b| ty.decode(b, big))
+                    })
+                };
+                for rec in block.chunks_exact(stride.max(1)) {
+                    if let Some([x, y, z]) = xyz {
+                        positions.push([get(rec, x), get(rec, y), get(rec, z)]);
+                    }
+                    if let Some(j) = extra {
+                        prop.push(get(rec, j));
+                    }
+                }
+            }
+            let generic_count = if block.is_some() { 0 } else { el.count };
+            for i in 0..generic_count {
                 let mut p = [0.0; 3];
                 for (j, pr) in el.props.iter().enumerate() {
                     match pr.kind {
@@ -484,16 +526,28 @@ fn walk<B: Body>(body: &mut B, header: &Header, want: &Want<'_>) -> Result<Extra
                             let k = list_len(k, el, i)?;
                             if j == list {
                                 idx.clear();
-                                for _ in 0..k {
-                                    let v = body.value(item).map_err(|s| stop(s, i))?;
-                                    let v = as_index(v)
-                                        .and_then(|v| u32::try_from(v).ok())
-                                        .ok_or(IoError::Face {
-                                            face: i,
-                                            line: None,
-                                            problem: FaceProblem::InvalidIndex(v as i64),
-                                        })?;
-                                    idx.push(v);
+                                let index = |v: f64| match as_index(v)
+                                    .and_then(|v| u32::try_from(v).ok())
+                                {
+                                    Some(x) => Ok(x),
+                                    None => Err(IoError::Face {
+                                        face: i,
+                                        line: None,
+                                        problem: FaceProblem::InvalidIndex(v as i64),
+                                    }),
+                                };
+                                let len = usize::try_from(k)
+                                    .ok()
+                                    .and_then(|k| k.checked_mul(item.size()));
+                                if let Some((bytes, big)) = len.and_then(|l| body.take(l)) {
+                                    for c in bytes.chunks_exact(item.size()) {
+                                        idx.push(index(item.decode(c, big))?);
+                                    }
+                                } else {
+                                    for _ in 0..k {
+                                        let v = body.value(item).map_err(|s| stop(s, i))?;
+                                        idx.push(index(v)?);
+                                    }
                                 }
                             } else {
                                 body.skip_values(item, k).map_err(|s| stop(s, i))?;
@@ -557,15 +611,7 @@ fn run(bytes: &[u8], want: &Want<'_>) -> Result<Extracted, IoError> {
             &header,
             want,
         ),
-        Format::Binary { big } => walk(
-            &mut Bin {
-                data,
-                pos: 0,
-                big,
-            },
-            &header,
-            want,
-        ),
+        Format::Binary { big } => walk(&mut Bin { data, pos: 0, big }, &header, want),
     }
 }
 
@@ -605,7 +651,10 @@ mod tests {
         let mut b = b"ply\r\nformat binary_big_endian 1.0\r\ncomment hi\r\nelement extra 2\r\nproperty list uchar ushort junk\r\nelement vertex 3\r\nproperty uchar flag\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\nproperty list int int nbrs\r\nproperty double f\r\nelement face 1\r\nproperty uchar colour\r\nproperty list uint8 uint16 vertex_index\r\nelement tail 2\r\nproperty short s\r\nend_header\r\n".to_vec();
         // extra: [2: 7, 8], [0]
         b.extend([2, 0, 7, 0, 8, 0]);
-        for (i, p) in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]].iter().enumerate() {
+        for (i, p) in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]]
+            .iter()
+            .enumerate()
+        {
             b.push(9);
             for c in p {
                 b.extend(c.to_be_bytes());
@@ -625,7 +674,10 @@ mod tests {
         let s = read_ply(&b).unwrap();
         assert_eq!(s.positions, vec![[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]]);
         assert_eq!(s.triangles, vec![[0, 1, 2]]);
-        assert_eq!(read_ply_vertex_property(&b, "f").unwrap(), vec![0.0, 0.5, 1.0]);
+        assert_eq!(
+            read_ply_vertex_property(&b, "f").unwrap(),
+            vec![0.0, 0.5, 1.0]
+        );
         assert!(read_ply_vertex_property(&b, "nope").is_err());
         for cut in 0..b.len() {
             assert!(read_ply(&b[..cut]).is_err(), "cut at {cut}");

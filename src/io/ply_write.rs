@@ -50,24 +50,45 @@ impl PlyValues<'_> {
         }
     }
 
-    fn write<W: Write + ?Sized>(&self, w: &mut W, i: usize, enc: PlyEncoding) -> std::io::Result<()> {
+    fn write<W: Write + ?Sized>(
+        &self,
+        w: &mut W,
+        i: usize,
+        enc: PlyEncoding,
+    ) -> std::io::Result<()> {
         let ascii = enc == PlyEncoding::Ascii;
         match *self {
             PlyValues::F64(v) => {
                 let x = v.get(i).copied().unwrap_or(0.0);
-                if ascii { write!(w, " {x}") } else { w.write_all(&x.to_le_bytes()) }
+                if ascii {
+                    write!(w, " {x}")
+                } else {
+                    w.write_all(&x.to_le_bytes())
+                }
             }
             PlyValues::F32(v) => {
                 let x = v.get(i).copied().unwrap_or(0.0);
-                if ascii { write!(w, " {x}") } else { w.write_all(&x.to_le_bytes()) }
+                if ascii {
+                    write!(w, " {x}")
+                } else {
+                    w.write_all(&x.to_le_bytes())
+                }
             }
             PlyValues::I32(v) => {
                 let x = v.get(i).copied().unwrap_or(0);
-                if ascii { write!(w, " {x}") } else { w.write_all(&x.to_le_bytes()) }
+                if ascii {
+                    write!(w, " {x}")
+                } else {
+                    w.write_all(&x.to_le_bytes())
+                }
             }
             PlyValues::U8(v) => {
                 let x = v.get(i).copied().unwrap_or(0);
-                if ascii { write!(w, " {x}") } else { w.write_all(&[x]) }
+                if ascii {
+                    write!(w, " {x}")
+                } else {
+                    w.write_all(&[x])
+                }
             }
         }
     }
@@ -138,8 +159,18 @@ impl<'a, F: AsRef<[u32]>> PlyOut<'a, F> {
         }
         validate_faces(self.positions.len(), self.faces, 255)?;
         let groups = [
-            ("vertex", &self.vertex_properties, self.positions.len(), &["x", "y", "z"][..]),
-            ("face", &self.face_properties, self.faces.len(), &["vertex_indices"][..]),
+            (
+                "vertex",
+                &self.vertex_properties,
+                self.positions.len(),
+                &["x", "y", "z"][..],
+            ),
+            (
+                "face",
+                &self.face_properties,
+                self.faces.len(),
+                &["vertex_indices"][..],
+            ),
         ];
         for (element, props, expected, reserved) in groups {
             for (k, p) in props.iter().enumerate() {
@@ -266,7 +297,11 @@ mod tests {
 
     #[test]
     fn round_trip_in_memory() {
-        let pos = [[0.1, 0.2, 0.3], [1.0 / 3.0, -0.0, 1e300], [0.0, 1.0, f64::MIN_POSITIVE]];
+        let pos = [
+            [0.1, 0.2, 0.3],
+            [1.0 / 3.0, -0.0, 1e300],
+            [0.0, 1.0, f64::MIN_POSITIVE],
+        ];
         let faces = [[0u32, 1, 2]];
         let f = [1.5, -2.25, 1.0 / 7.0];
         for enc in [PlyEncoding::BinaryLittleEndian, PlyEncoding::Ascii] {

@@ -251,7 +251,10 @@ mod tests {
         b.add_face(&[0, 1, 2], None).unwrap();
         b.add_face(&[0, 1, 2, 3], None).unwrap();
         let e = b.add_face(&[0, 1], Some(7)).unwrap_err();
-        assert_eq!(e.to_string(), "face 2 (line 7) has only 2 vertices (a face needs at least 3)");
+        assert_eq!(
+            e.to_string(),
+            "face 2 (line 7) has only 2 vertices (a face needs at least 3)"
+        );
         let e = b.add_face(&[0, 1, 2, 9], None).unwrap_err();
         assert!(e.to_string().contains("face 3 references vertex 9"));
         let s = b.finish().unwrap();

@@ -46,6 +46,9 @@ mod tests {
             read_scalar_column(b"1\nabc\n").unwrap_err().to_string(),
             "line 2: cannot parse number \"abc\""
         );
-        assert!(matches!(read_scalar_column(b"# only\n"), Err(IoError::Empty)));
+        assert!(matches!(
+            read_scalar_column(b"# only\n"),
+            Err(IoError::Empty)
+        ));
     }
 }

@@ -139,13 +139,15 @@ fn read_ascii(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
         };
         if tok.eq_ignore_ascii_case(b"facet") {
             let facet = tris.len();
-            expect(&mut ts, b"normal")?;
+            expect_word(&mut ts, b"normal")?;
             for _ in 0..3 {
-                let (t, l) = ts.next_token().ok_or_else(|| eof(&ts, "a normal component"))?;
+                let (t, l) = ts
+                    .next_token()
+                    .ok_or_else(|| eof(&ts, "a normal component"))?;
                 f64_at(t, l)?;
             }
-            expect(&mut ts, b"outer")?;
-            expect(&mut ts, b"loop")?;
+            expect_word(&mut ts, b"outer")?;
+            expect_word(&mut ts, b"loop")?;
             let mut corners = [0u32; 3];
             let mut k = 0usize;
             loop {
@@ -158,7 +160,10 @@ fn read_ascii(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
                 if !t.eq_ignore_ascii_case(b"vertex") {
                     return Err(IoError::Syntax {
                         line: l,
-                        message: format!("expected \"vertex\" or \"endloop\", found {:?}", snippet(t)),
+                        message: format!(
+                            "expected \"vertex\" or \"endloop\", found {:?}",
+                            snippet(t)
+                        ),
                     });
                 }
                 let mut p = [0.0; 3];
@@ -178,7 +183,7 @@ fn read_ascii(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
                     message: format!("facet {facet} has {k} vertices; STL facets are triangles"),
                 });
             }
-            expect(&mut ts, b"endfacet")?;
+            expect_word(&mut ts, b"endfacet")?;
             tris.push(corners);
         } else if tok.eq_ignore_ascii_case(b"endsolid") {
             ts.skip_line();
@@ -188,21 +193,27 @@ fn read_ascii(bytes: &[u8]) -> Result<TriangleSoup, IoError> {
                 Some((t, l)) => {
                     return Err(IoError::Syntax {
                         line: l,
-                        message: format!("expected \"solid\" or end of file, found {:?}", snippet(t)),
+                        message: format!(
+                            "expected \"solid\" or end of file, found {:?}",
+                            snippet(t)
+                        ),
                     });
                 }
             }
         } else {
             return Err(IoError::Syntax {
                 line,
-                message: format!("expected \"facet\" or \"endsolid\", found {:?}", snippet(tok)),
+                message: format!(
+                    "expected \"facet\" or \"endsolid\", found {:?}",
+                    snippet(tok)
+                ),
             });
         }
     }
     w.finish(tris)
 }
 
-fn expect(ts: &mut TokenStream<'_>, word: &[u8]) -> Result<(), IoError> {
+fn expect_word(ts: &mut TokenStream<'_>, word: &[u8]) -> Result<(), IoError> {
     let what = String::from_utf8_lossy(word).into_owned();
     match ts.next_token() {
         Some((t, _)) if t.eq_ignore_ascii_case(word) => Ok(()),
@@ -239,7 +250,10 @@ mod tests {
         let mut b = b"solid but binary".to_vec();
         b.resize(80, b' ');
         b.extend(2u32.to_le_bytes());
-        for t in [[[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]], [[0., 0., 0.], [0., 1., 0.], [0., 0., 1.]]] {
+        for t in [
+            [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]],
+            [[0., 0., 0.], [0., 1., 0.], [0., 0., 1.]],
+        ] {
             b.extend([0u8; 12]);
             for p in t {
                 for c in p {
@@ -252,6 +266,9 @@ mod tests {
         assert_eq!(s.positions.len(), 4);
         assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3]]);
         let e = read_stl(&b[..b.len() - 1]).unwrap_err();
-        assert!(e.to_string().contains("binary STL declares 2 triangles"), "{e}");
+        assert!(
+            e.to_string().contains("binary STL declares 2 triangles"),
+            "{e}"
+        );
     }
 }

@@ -259,21 +259,12 @@ pub struct BuildInfo {
 }
 
 /// Options of [`TriMesh::from_soup_with`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct BuildOptions {
     /// Accept boundary edges (chart sub-meshes are disks). Default `false`.
     pub allow_boundary: bool,
     /// Accept several connected components. Default `false`.
     pub allow_components: bool,
-}
-
-impl Default for BuildOptions {
-    fn default() -> Self {
-        Self {
-            allow_boundary: false,
-            allow_components: false,
-        }
-    }
 }
 
 /// Everything [`analyze`] learns about a soup.
@@ -341,7 +332,7 @@ fn hnext(h: u32) -> u32 {
 }
 #[inline]
 fn hprev(h: u32) -> u32 {
-    if h % 3 == 0 { h + 2 } else { h - 1 }
+    if h.is_multiple_of(3) { h + 2 } else { h - 1 }
 }
 
 /// Finds every defect of `soup` (see [`Defect`]) and the counts `info` reports.
@@ -533,10 +524,12 @@ pub fn analyze(soup: &TriangleSoup) -> SoupAnalysis {
     }
     an.edges = edges;
     if let Some((count, edge, faces)) = non_manifold {
-        an.defects.push(Defect::NonManifoldEdge { count, edge, faces });
+        an.defects
+            .push(Defect::NonManifoldEdge { count, edge, faces });
     }
     if let Some((count, edge)) = inconsistent {
-        an.defects.push(Defect::InconsistentOrientation { count, edge });
+        an.defects
+            .push(Defect::InconsistentOrientation { count, edge });
     }
 
     // Boundary loops: connected components of the boundary edges (two loops touching at a

@@ -130,7 +130,11 @@ pub fn midpoint_subdivide(pos: &[[f64; 3]], tris: &[[u32; 3]]) -> (Vec<[f64; 3]>
             let key = (x.min(y), x.max(y));
             *mid.entry(key).or_insert_with(|| {
                 let (p, q) = (pos[x as usize], pos[y as usize]);
-                pos.push([(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0, (p[2] + q[2]) / 2.0]);
+                pos.push([
+                    (p[0] + q[0]) / 2.0,
+                    (p[1] + q[1]) / 2.0,
+                    (p[2] + q[2]) / 2.0,
+                ]);
                 (pos.len() - 1) as u32
             })
         };

@@ -115,9 +115,17 @@ pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
         bbox_max: hi,
         bbox_diagonal: norm(sub(hi, lo)),
         edge_min: if ecount > 0 { emin } else { 0.0 },
-        edge_mean: if ecount > 0 { esum / ecount as f64 } else { 0.0 },
+        edge_mean: if ecount > 0 {
+            esum / ecount as f64
+        } else {
+            0.0
+        },
         edge_max: emax,
-        min_angle_deg: if min_angle.is_finite() { min_angle } else { 0.0 },
+        min_angle_deg: if min_angle.is_finite() {
+            min_angle
+        } else {
+            0.0
+        },
         area,
         unreferenced_vertices: an.unreferenced_vertices,
         valid,

@@ -19,7 +19,9 @@ impl SurfacePoint {
     pub fn position(&self, mesh: &TriMesh) -> [f64; 3] {
         match *self {
             SurfacePoint::Vertex(v) => mesh.position(v),
-            SurfacePoint::Edge(h, t) => lerp(mesh.position(mesh.from(h)), mesh.position(mesh.to(h)), t),
+            SurfacePoint::Edge(h, t) => {
+                lerp(mesh.position(mesh.from(h)), mesh.position(mesh.to(h)), t)
+            }
             SurfacePoint::Face(f, b) => {
                 let [a, bb, c] = mesh.face_vertices(f).map(|v| mesh.position(v));
                 [

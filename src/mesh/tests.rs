@@ -126,7 +126,7 @@ fn random_split_sequence_keeps_invariants() {
     let area = m.area();
     let mut rng = Rng(7);
     for step in 0..1500 {
-        if rng.next() % 2 == 0 {
+        if rng.next().is_multiple_of(2) {
             let h = HalfedgeId((rng.next() % m.halfedge_count() as u64) as u32);
             m.split_edge(h, 0.05 + 0.9 * rng.unit()).unwrap();
         } else {
@@ -152,7 +152,12 @@ fn random_split_sequence_keeps_invariants() {
 fn boundary_edges_split() {
     // A square split into two triangles: an open disk.
     let soup = TriangleSoup::new(
-        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ],
         vec![[0, 1, 2], [0, 2, 3]],
     );
     let (mut m, _) = TriMesh::from_soup_with(
@@ -189,7 +194,14 @@ fn defects_are_named() {
     let mut open = oct.clone();
     open.triangles.pop();
     open.source_face.pop();
-    assert!(matches!(primary(&open), Defect::Open { loops: 1, edges: 3, .. }));
+    assert!(matches!(
+        primary(&open),
+        Defect::Open {
+            loops: 1,
+            edges: 3,
+            ..
+        }
+    ));
     // Inconsistent orientation: flip a face.
     let mut flip = oct.clone();
     flip.triangles[0].swap(0, 1);
@@ -276,7 +288,13 @@ fn defects_are_named() {
     ));
     let mut nan = tet.clone();
     nan.positions[2][1] = f64::NAN;
-    assert_eq!(primary(&nan), Defect::NonFinite { count: 1, vertex: 2 });
+    assert_eq!(
+        primary(&nan),
+        Defect::NonFinite {
+            count: 1,
+            vertex: 2
+        }
+    );
     assert_eq!(primary(&TriangleSoup::default()), Defect::Empty);
 }
 

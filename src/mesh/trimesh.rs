@@ -157,7 +157,10 @@ impl TriMesh {
 
     /// Faces as raw `u32` triples (for writers).
     pub fn face_indices(&self) -> Vec<[u32; 3]> {
-        self.faces.iter().map(|t| [t[0].0, t[1].0, t[2].0]).collect()
+        self.faces
+            .iter()
+            .map(|t| [t[0].0, t[1].0, t[2].0])
+            .collect()
     }
 
     /// The input face each (possibly refined) face lies in.
@@ -222,7 +225,11 @@ impl TriMesh {
     /// The three half-edges of `f` in order.
     #[inline]
     pub fn face_halfedges(&self, f: FaceId) -> [HalfedgeId; 3] {
-        [HalfedgeId(3 * f.0), HalfedgeId(3 * f.0 + 1), HalfedgeId(3 * f.0 + 2)]
+        [
+            HalfedgeId(3 * f.0),
+            HalfedgeId(3 * f.0 + 1),
+            HalfedgeId(3 * f.0 + 2),
+        ]
     }
 
     /// The next half-edge around the face of `h`.
@@ -234,7 +241,11 @@ impl TriMesh {
     /// The previous half-edge around the face of `h`.
     #[inline]
     pub fn prev(&self, h: HalfedgeId) -> HalfedgeId {
-        HalfedgeId(if h.0 % 3 == 0 { h.0 + 2 } else { h.0 - 1 })
+        HalfedgeId(if h.0.is_multiple_of(3) {
+            h.0 + 2
+        } else {
+            h.0 - 1
+        })
     }
 
     /// The oppositely oriented half-edge, or `INVALID` on the boundary.

@@ -27,7 +27,10 @@ impl TriMesh {
             return err(format!("{} outgoing for {} vertices", self.out.len(), nv));
         }
         if self.face_origin.len() != nf {
-            return err(format!("{} face origins for {nf} faces", self.face_origin.len()));
+            return err(format!(
+                "{} face origins for {nf} faces",
+                self.face_origin.len()
+            ));
         }
         if self.n_input_vertices > nv || self.n_input_faces > nf {
             return err("input counts exceed current counts".into());
@@ -96,7 +99,9 @@ impl TriMesh {
                 .halfedges_from_scan(vid, degree[v] as usize)
                 .any(|h| !self.twin(h).is_valid());
             if boundary_here && self.twin(h0).is_valid() {
-                return err(format!("boundary vertex {v} does not start at the boundary"));
+                return err(format!(
+                    "boundary vertex {v} does not start at the boundary"
+                ));
             }
             let mut count = 0u32;
             let mut h = h0;

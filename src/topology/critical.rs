@@ -60,10 +60,8 @@ pub fn classify(mesh: &TriMesh, f: &SimpleFunction, v: VertexId) -> (CriticalKin
         }
         prev = up;
     }
-    if let Some(fu) = first {
-        if fu != prev {
-            changes += 1;
-        }
+    if first.is_some_and(|fu| fu != prev) {
+        changes += 1;
     }
     match changes {
         0 if any_upper => (CriticalKind::Minimum, 0),

@@ -1,0 +1,259 @@
+//! Fields, critical points and Reeb graphs on every good shared mesh: the Euler formula,
+//! Reeb loops = genus, saddle degrees, no spurious extrema for harmonic fields with the
+//! default Laplacian, and convergence of the harmonic solve on spheres.
+
+mod common;
+
+use common::*;
+use topchart::field::geodesic::farthest_point_sampling;
+use topchart::field::{Anchor, FieldKind, FieldOptions, LaplacianKind};
+use topchart::mesh::{TriMesh, VertexId, shapes};
+use topchart::pipeline::{FieldConfig, Topology, topology};
+use topchart::topology::CriticalKind;
+use topchart::topology::critical::count;
+
+fn check(name: &str, mesh: &TriMesh, t: &Topology) {
+    let chi = mesh.euler_characteristic();
+    let genus = (2 - chi) / 2;
+    let (nmin, nmax, nsad) = count(&t.critical_points);
+    assert_eq!(
+        nmax as i64 + nmin as i64 - nsad as i64,
+        chi,
+        "{name}: {nmax} max + {nmin} min - {nsad} saddles != chi {chi}"
+    );
+    assert_eq!(t.reeb.loops(), genus, "{name}: Reeb loops");
+    assert_eq!(t.reeb.nodes.len(), t.critical_points.len(), "{name}");
+    for (i, n) in t.reeb.nodes.iter().enumerate() {
+        let d = t.reeb.degree(i as u32);
+        match n.kind {
+            CriticalKind::Saddle => {
+                assert_eq!(d, 2 + n.multiplicity as usize, "{name}: saddle {i} degree")
+            }
+            _ => assert_eq!(d, 1, "{name}: extremum {i} degree"),
+        }
+    }
+    // Every arc goes up; every regular vertex lies strictly between its arc's ends.
+    for a in &t.reeb.arcs {
+        let (lo, hi) = (
+            &t.reeb.nodes[a.lower as usize],
+            &t.reeb.nodes[a.upper as usize],
+        );
+        assert!(lo.value <= hi.value, "{name}: arc goes down");
+    }
+    let per_arc = t.reeb.arc_vertices(&t.function);
+    for (a, vs) in per_arc.iter().enumerate() {
+        let arc = t.reeb.arcs[a];
+        let lo = t.reeb.nodes[arc.lower as usize].vertex;
+        let hi = t.reeb.nodes[arc.upper as usize].vertex;
+        for v in vs {
+            assert!(
+                t.function.below(lo, *v) && t.function.below(*v, hi),
+                "{name}: arc {a}"
+            );
+        }
+    }
+}
+
+fn run(mesh: &TriMesh, kind: FieldKind, maxima: Vec<Anchor>, minima: Vec<Anchor>) -> Topology {
+    let cfg = FieldConfig {
+        field: FieldOptions {
+            kind,
+            maxima,
+            minima,
+            ..Default::default()
+        },
+        persistence: None,
+    };
+    topology(mesh, &cfg).expect("topology")
+}
+
+#[test]
+fn harmonic_default_has_exactly_the_constrained_extrema() {
+    let mut report = Vec::new();
+    for g in GOOD {
+        let m = mesh(g.file);
+        let t = run(&m, FieldKind::Harmonic, vec![], vec![]);
+        check(g.file, &m, &t);
+        let (nmin, nmax, _) = count(&t.critical_points);
+        assert_eq!((nmin, nmax), (1, 1), "{}: spurious extrema", g.file);
+        // Plain cotangent, for comparison (reported, not asserted).
+        let cfg = FieldConfig {
+            field: FieldOptions {
+                laplacian: LaplacianKind::Cotangent,
+                ..Default::default()
+            },
+            persistence: Some(0.0),
+        };
+        let c = topology(&m, &cfg).expect("cotan");
+        let (cmin, cmax, _) = count(&c.critical_points);
+        report.push(format!(
+            "{}: clamped {} extrema, cotan {} extrema",
+            g.file,
+            nmin + nmax,
+            cmin + cmax
+        ));
+    }
+    println!("{}", report.join("\n"));
+}
+
+#[test]
+fn harmonic_with_sampled_extrema() {
+    for g in GOOD {
+        let m = mesh(g.file);
+        for k in 2..=6 {
+            let s = farthest_point_sampling(&m, k, VertexId(0));
+            let maxima = s
+                .iter()
+                .step_by(2)
+                .map(|v| Anchor::Vertex(v.idx()))
+                .collect::<Vec<_>>();
+            let minima = s
+                .iter()
+                .skip(1)
+                .step_by(2)
+                .map(|v| Anchor::Vertex(v.idx()))
+                .collect::<Vec<_>>();
+            let (nmx, nmn) = (maxima.len(), minima.len());
+            let t = run(&m, FieldKind::Harmonic, maxima, minima);
+            check(&format!("{} k={k}", g.file), &m, &t);
+            let (nmin, nmax, _) = count(&t.critical_points);
+            assert_eq!(
+                (nmin, nmax),
+                (nmn, nmx),
+                "{} k={k}: spurious extrema",
+                g.file
+            );
+        }
+    }
+}
+
+#[test]
+fn biharmonic_height_and_eigen_fields() {
+    for g in GOOD {
+        let m = mesh(g.file);
+        for kind in [
+            FieldKind::Biharmonic,
+            FieldKind::Height([0.0, 0.0, 1.0]),
+            FieldKind::Height([0.3, -1.0, 0.2]),
+            FieldKind::Distance,
+            FieldKind::Eigen(1),
+            FieldKind::Eigen(2),
+            FieldKind::Eigen(3),
+        ] {
+            let name = format!("{} {}", g.file, kind.name());
+            let t = run(&m, kind, vec![], vec![]);
+            check(&name, &m, &t);
+            if let Some(r) = &t.simplification {
+                let (a, b, c) = r.after;
+                assert_eq!(
+                    a as i64 + b as i64 - c as i64,
+                    m.euler_characteristic(),
+                    "{name}"
+                );
+                assert!(a + b <= r.before.0 + r.before.1, "{name}");
+            }
+        }
+    }
+}
+
+/// On the unit sphere, `f(θ) = ln tan(θ/2)` is harmonic. Fix it on two polar caps and solve:
+/// the error in the band must shrink as the sphere is refined.
+#[test]
+fn harmonic_converges_to_the_analytic_solution_on_spheres() {
+    let mut errors = Vec::new();
+    for level in [2, 3, 4, 5] {
+        let (m, _) = TriMesh::from_soup(&shapes::icosphere(level)).unwrap();
+        let theta = |p: [f64; 3]| p[2].clamp(-1.0, 1.0).acos();
+        // Finite inside the caps too (cap interiors do not couple to the free band).
+        let exact = |p: [f64; 3]| (theta(p).clamp(1e-3, 3.14) / 2.0).tan().ln();
+        let cap = 0.5; // radians
+        let mut values = Vec::new();
+        for v in m.vertices() {
+            let t = theta(m.position(v));
+            if t < cap || t > std::f64::consts::PI - cap {
+                values.push((Anchor::Vertex(v.idx()), exact(m.position(v))));
+            }
+        }
+        for kind in [LaplacianKind::Cotangent, LaplacianKind::Clamped] {
+            let opts = FieldOptions {
+                kind: FieldKind::Harmonic,
+                laplacian: kind,
+                values: values.clone(),
+                ..Default::default()
+            };
+            let f = topchart::field::compute_field(&m, &opts).unwrap();
+            let err = m
+                .vertices()
+                .filter(|v| {
+                    let t = theta(m.position(*v));
+                    t >= cap && t <= std::f64::consts::PI - cap
+                })
+                .map(|v| (f.values[v.idx()] - exact(m.position(v))).abs())
+                .fold(0.0, f64::max);
+            if kind == LaplacianKind::Clamped {
+                errors.push(err);
+            }
+        }
+    }
+    println!("max errors by level: {errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[1] < 0.6 * w[0], "error does not shrink: {errors:?}");
+    }
+    assert!(errors[errors.len() - 1] < 2e-3, "{errors:?}");
+}
+
+#[test]
+fn bad_field_options_are_errors_not_panics() {
+    let m = mesh("bob_small.ply");
+    let bad = [
+        FieldOptions {
+            maxima: vec![Anchor::Vertex(99999)],
+            ..Default::default()
+        },
+        FieldOptions {
+            maxima: vec![Anchor::Vertex(3)],
+            minima: vec![Anchor::Vertex(3)],
+            ..Default::default()
+        },
+        FieldOptions {
+            maxima: vec![Anchor::Vertex(3)],
+            ..Default::default()
+        },
+        FieldOptions {
+            kind: FieldKind::Eigen(0),
+            ..Default::default()
+        },
+        FieldOptions {
+            kind: FieldKind::Height([0.0; 3]),
+            ..Default::default()
+        },
+        FieldOptions {
+            kind: FieldKind::Values(vec![1.0; 250]),
+            ..Default::default()
+        },
+        FieldOptions {
+            kind: FieldKind::Values(vec![1.0; 3]),
+            ..Default::default()
+        },
+        FieldOptions {
+            kind: FieldKind::Values({
+                let mut v = vec![0.5; 250];
+                v[7] = f64::NAN;
+                v
+            }),
+            ..Default::default()
+        },
+    ];
+    for o in bad {
+        assert!(topchart::field::compute_field(&m, &o).is_err(), "{o:?}");
+    }
+    // A point anchor snaps to the nearest vertex.
+    let p = m.position(VertexId(17));
+    let o = FieldOptions {
+        maxima: vec![Anchor::Point(p)],
+        minima: vec![Anchor::Vertex(100)],
+        ..Default::default()
+    };
+    let f = topchart::field::compute_field(&m, &o).unwrap();
+    assert_eq!(f.maxima, vec![VertexId(17)]);
+}
