@@ -22,3 +22,4 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod topology;
+pub mod trace;

@@ -295,7 +295,7 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             let hint = match &e {
-                Error::Invalid(inv) => format!(" ({})", inv.primary.hint()),
+                Error::Invalid(inv) => format!(" — hint: {}", inv.primary.hint()),
                 _ => String::new(),
             };
             eprintln!("error: {e}{hint}");

@@ -9,6 +9,7 @@ use topchart::io::{
     read_off, read_ply, read_ply_vertex_property, read_scalar_column, read_scalar_file, read_stl,
     write_obj, write_ply,
 };
+use topchart::mesh::PolygonProblem;
 use topchart::mesh::TriangleSoup;
 
 fn meshes_dir() -> PathBuf {
@@ -253,12 +254,16 @@ fn obj_variants() {
         vec![[0, 1, 2], [0, 2, 3], [3, 4, 0], [3, 0, 1], [3, 1, 2]]
     );
     assert_eq!(s.source_face, vec![0, 0, 1, 1, 1]);
-    // A non-convex (dart) quad is rejected, naming face and line.
-    let e = read_obj(b"v 0 0 0\nv 2 0 0\nv 0.5 0.5 0\nv 0 2 0\nf 1 2 3\nf 1 2 3 4\n").unwrap_err();
-    assert_eq!(e.to_string(), "face 1 (line 6) is a non-convex polygon");
+    // A non-convex (dart) quad is recorded, so validation rejects it naming the face.
+    let s = read_obj(b"v 0 0 0\nv 2 0 0\nv 0.5 0.5 0\nv 0 2 0\nf 1 2 3\nf 1 2 3 4\n").unwrap();
+    assert_eq!(s.polygon_issues, vec![(1, PolygonProblem::NonConvex)]);
+    let e = topchart::mesh::TriMesh::from_soup(&s)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("input has polygons that cannot be fan-triangulated: 1 polygon (first face 1 is non-convex)"), "{e}");
     // A non-planar quad too.
-    let e = read_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n").unwrap_err();
-    assert_eq!(e.to_string(), "face 0 (line 5) is a non-planar polygon");
+    let s = read_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+    assert_eq!(s.polygon_issues, vec![(0, PolygonProblem::NonPlanar)]);
     // A nearly planar quad (1e-9 relative) is accepted.
     read_obj(b"v 0 0 0\nv 1 0 0\nv 1 1 1e-9\nv 0 1 0\nf 1 2 3 4\n").unwrap();
     // Too few vertices, bad numbers, bad indices.
@@ -296,9 +301,8 @@ fn off_variants() {
     assert_eq!(s.source_face, vec![0, 0]);
     let s = read_off(b"NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n").unwrap();
     assert_eq!(s.positions[2], [0.0, 1.0, 0.0]);
-    let e =
-        read_off(b"OFF\n5 1 0\n0 0 0\n2 0 0\n0.5 0.5 0\n0 2 0\n0 0 0\n4 0 1 2 3\n").unwrap_err();
-    assert_eq!(e.to_string(), "face 0 (line 8) is a non-convex polygon");
+    let s = read_off(b"OFF\n5 1 0\n0 0 0\n2 0 0\n0.5 0.5 0\n0 2 0\n0 0 0\n4 0 1 2 3\n").unwrap();
+    assert_eq!(s.polygon_issues, vec![(0, PolygonProblem::NonConvex)]);
     let e = read_off(b"OFF\n3498 7000 0\n0 0 0\n1 0 0\n").unwrap_err();
     assert_eq!(
         e.to_string(),

@@ -12,8 +12,9 @@
 //! * convex: every boundary turn is a left turn up to `1e-6` rad (collinear vertices are
 //!   allowed, reflex corners and spikes are not) and the turns add up to one full turn;
 //!
-//! otherwise the reader fails with [`FaceProblem::NonPlanar`], [`FaceProblem::NonConvex`] or
-//! [`FaceProblem::Degenerate`] (zero area) naming the face. The fan apex is chosen to avoid
+//! otherwise the polygon is fanned from its first vertex anyway and recorded in
+//! [`TriangleSoup::polygon_issues`] (non-planar, non-convex or degenerate), so that mesh
+//! validation rejects it naming the face together with every other defect of the file. The fan apex is chosen to avoid
 //! zero-area triangles next to collinear vertices. Polygons with non-finite coordinates are
 //! fanned unchecked, for validation to report the vertex.
 //!

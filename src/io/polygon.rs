@@ -14,7 +14,8 @@
 //! The fan apex is chosen to avoid zero-area triangles when collinear vertices are present.
 
 use super::error::{FaceProblem, IoError};
-use crate::mesh::TriangleSoup;
+use crate::mesh::trimesh::{cross, dot, norm, sub};
+use crate::mesh::{PolygonProblem, TriangleSoup};
 
 /// Angular / relative tolerance of the planarity and convexity tests.
 const TOL: f64 = 1e-6;
@@ -37,6 +38,7 @@ impl SoupBuilder {
                 positions,
                 triangles: Vec::with_capacity(triangles),
                 source_face: Vec::with_capacity(triangles),
+                polygon_issues: Vec::new(),
             },
             faces: 0,
             scratch: Vec::new(),
@@ -80,7 +82,21 @@ impl SoupBuilder {
                     })?;
                     self.scratch.push(*p);
                 }
-                let apex = convex_fan_apex(&self.scratch).map_err(err)?;
+                // A polygon that cannot be fanned faithfully is fanned from its first vertex
+                // anyway and recorded, so validation reports it with every other defect.
+                let apex = match convex_fan_apex(&self.scratch) {
+                    Ok(a) => a,
+                    Err(p) => {
+                        let problem = match p {
+                            FaceProblem::NonPlanar => PolygonProblem::NonPlanar,
+                            FaceProblem::NonConvex => PolygonProblem::NonConvex,
+                            FaceProblem::Degenerate => PolygonProblem::Degenerate,
+                            other => return Err(err(other)),
+                        };
+                        self.soup.polygon_issues.push((face_id, problem));
+                        0
+                    }
+                };
                 let (tail, head) = idx.split_at(apex);
                 let mut ring = head.iter().chain(tail).copied();
                 if let Some(a) = ring.next() {
@@ -106,23 +122,6 @@ impl SoupBuilder {
             Ok(self.soup)
         }
     }
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 /// Check that the polygon `p` (at least 4 points) is planar and convex and return the fan apex.

@@ -33,6 +33,15 @@ pub enum Defect {
         /// Number of vertices in the file.
         vertex_count: usize,
     },
+    /// File polygons that are non-planar, non-convex or degenerate.
+    BadPolygon {
+        /// Number of such polygons.
+        count: usize,
+        /// First one (file face index).
+        face: usize,
+        /// Its problem.
+        problem: super::soup::PolygonProblem,
+    },
     /// A referenced vertex has a NaN or infinite coordinate.
     NonFinite {
         /// Number of such vertices.
@@ -110,6 +119,7 @@ impl Defect {
         match self {
             Defect::Empty => "empty",
             Defect::IndexOutOfRange { .. } => "index-out-of-range",
+            Defect::BadPolygon { .. } => "bad-polygon",
             Defect::NonFinite { .. } => "non-finite",
             Defect::RepeatedVertex { .. } => "repeated-vertex-face",
             Defect::ZeroArea { .. } => "zero-area-face",
@@ -127,6 +137,7 @@ impl Defect {
         match self {
             Defect::Empty => "the file holds no triangles",
             Defect::IndexOutOfRange { .. } => "the file is corrupt or truncated",
+            Defect::BadPolygon { .. } => "triangulate the polygons in a modelling tool first",
             Defect::NonFinite { .. } => "fix or remove the vertex",
             Defect::RepeatedVertex { .. } | Defect::ZeroArea { .. } => {
                 "remove degenerate faces (e.g. MeshLab: Remove Zero Area Faces)"
@@ -162,6 +173,16 @@ impl fmt::Display for Defect {
                 "face refers to a missing vertex: {} (first face {face} uses vertex {index}, \
                  but there are {vertex_count} vertices)",
                 plural(*count, "bad index", "bad indices")
+            ),
+            Defect::BadPolygon {
+                count,
+                face,
+                problem,
+            } => write!(
+                f,
+                "input has polygons that cannot be fan-triangulated: {} (first face {face} is {})",
+                plural(*count, "polygon", "polygons"),
+                problem.as_str()
             ),
             Defect::NonFinite { count, vertex } => write!(
                 f,
@@ -240,8 +261,8 @@ impl fmt::Display for InvalidMesh {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.primary)?;
         if !self.others.is_empty() {
-            let kinds: Vec<String> = self.others.iter().map(|d| d.to_string()).collect();
-            write!(f, "; also {}", kinds.join("; "))?;
+            let kinds: Vec<&str> = self.others.iter().map(|d| d.kind()).collect();
+            write!(f, "; also {} (`topchart info` lists all)", kinds.join(", "))?;
         }
         Ok(())
     }
@@ -362,6 +383,14 @@ pub fn analyze(soup: &TriangleSoup) -> SoupAnalysis {
             vertex_count: n,
         });
         return an;
+    }
+
+    if let Some(&(face, problem)) = soup.polygon_issues.first() {
+        an.defects.push(Defect::BadPolygon {
+            count: soup.polygon_issues.len(),
+            face: face as usize,
+            problem,
+        });
     }
 
     // Referenced vertices and non-finite coordinates.

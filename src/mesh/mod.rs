@@ -22,7 +22,7 @@ pub mod validate;
 pub use build::{BuildInfo, BuildOptions, Defect, InvalidMesh, SoupAnalysis, analyze};
 pub use edit::EditError;
 pub use ids::{FaceId, HalfedgeId, VertexId};
-pub use soup::TriangleSoup;
+pub use soup::{PolygonProblem, TriangleSoup};
 pub use stats::{MeshStats, soup_stats};
 pub use surface_point::SurfacePoint;
 pub use trimesh::TriMesh;

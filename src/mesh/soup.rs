@@ -13,6 +13,31 @@ pub struct TriangleSoup {
     /// For each triangle, the index of the file face it came from (polygons are
     /// fan-triangulated by the readers, so several triangles may share one file face).
     pub source_face: Vec<u32>,
+    /// File polygons that could not be triangulated faithfully (they were fanned anyway so
+    /// that validation can report every other defect too): `(file face, problem)`.
+    pub polygon_issues: Vec<(u32, PolygonProblem)>,
+}
+
+/// Why a file polygon cannot be fan-triangulated faithfully.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PolygonProblem {
+    /// Its vertices do not lie in one plane.
+    NonPlanar,
+    /// It has a reflex corner (or winds more than once).
+    NonConvex,
+    /// It has (numerically) zero area.
+    Degenerate,
+}
+
+impl PolygonProblem {
+    /// `"non-planar"`, `"non-convex"` or `"degenerate"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PolygonProblem::NonPlanar => "non-planar",
+            PolygonProblem::NonConvex => "non-convex",
+            PolygonProblem::Degenerate => "degenerate",
+        }
+    }
 }
 
 impl TriangleSoup {
@@ -23,6 +48,7 @@ impl TriangleSoup {
             positions,
             triangles,
             source_face,
+            polygon_issues: Vec::new(),
         }
     }
 

@@ -86,6 +86,26 @@ const UNSET: u32 = u32::MAX;
 impl ReebGraph {
     /// Computes the Reeb graph of `f` on the closed mesh.
     pub fn compute(mesh: &TriMesh, f: &SimpleFunction) -> Result<ReebGraph, ReebError> {
+        Ok(Self::sweep(mesh, f, &[])?.0)
+    }
+
+    /// Re-runs the sweep and, for each probe `(position, arc)` (sorted by position), returns
+    /// a half-edge crossing the level set just above vertex `f.order[position]` whose contour
+    /// component belongs to `arc` (`None` if the arc has no contour there). Used to start
+    /// walking iso-contours of a given arc.
+    pub fn probe(
+        mesh: &TriMesh,
+        f: &SimpleFunction,
+        probes: &[(u32, u32)],
+    ) -> Result<Vec<Option<HalfedgeId>>, ReebError> {
+        Ok(Self::sweep(mesh, f, probes)?.1)
+    }
+
+    fn sweep(
+        mesh: &TriMesh,
+        f: &SimpleFunction,
+        probes: &[(u32, u32)],
+    ) -> Result<(ReebGraph, Vec<Option<HalfedgeId>>), ReebError> {
         let n = mesh.vertex_count();
         if f.len() != n {
             return Err(ReebError::WrongLength {
@@ -106,8 +126,10 @@ impl ReebGraph {
             let t = mesh.twin(h);
             label[t.idx()] = a;
         };
+        let mut probe_out: Vec<Option<HalfedgeId>> = vec![None; probes.len()];
+        let mut next_probe = 0usize;
 
-        for &v in &f.order {
+        for (pos, &v) in f.order.iter().enumerate() {
             if mesh.is_boundary_vertex(v) {
                 return Err(ReebError::Boundary(v));
             }
@@ -213,12 +235,19 @@ impl ReebGraph {
                     }
                 }
             }
+            while next_probe < probes.len() && probes[next_probe].0 as usize <= pos {
+                let arc = probes[next_probe].1;
+                if probes[next_probe].0 as usize == pos {
+                    probe_out[next_probe] = find_active(mesh, rank, rv, &label, arc, v);
+                }
+                next_probe += 1;
+            }
         }
         if arcs.iter().any(|a| a.upper == UNSET) {
             let v = f.order.last().copied().unwrap_or(VertexId(0));
             return Err(ReebError::Inconsistent(v));
         }
-        Ok(ReebGraph { nodes, arcs, place })
+        Ok((ReebGraph { nodes, arcs, place }, probe_out))
     }
 
     /// Independent cycles of the graph (`#arcs − #nodes + 1`): the genus, on a closed
@@ -260,6 +289,23 @@ impl ReebGraph {
             })
             .collect()
     }
+}
+
+/// An active half-edge (one end swept, the other not) labelled `arc`: first among the edges
+/// around `v` (the vertex just swept), then anywhere.
+fn find_active(
+    mesh: &TriMesh,
+    rank: &[u32],
+    rv: u32,
+    label: &[u32],
+    arc: u32,
+    v: VertexId,
+) -> Option<HalfedgeId> {
+    let swept = |u: VertexId| rank[u.idx()] <= rv;
+    let ok = |h: HalfedgeId| label[h.idx()] == arc && swept(mesh.from(h)) != swept(mesh.to(h));
+    mesh.outgoing(v)
+        .find(|&h| ok(h))
+        .or_else(|| mesh.halfedges().find(|&h| ok(h)))
 }
 
 fn node_of(v: VertexId, kind: CriticalKind, m: u32, f: &SimpleFunction) -> ReebNode {

@@ -1,0 +1,1 @@
+//! Iso-contours (in progress).
