@@ -136,12 +136,12 @@ fn parse_kind(s: &str, property: &str) -> Result<FieldKind, Error> {
 }
 
 fn field_config(a: &FieldArgs) -> Result<FieldConfig, Error> {
-    if let Some(p) = a.persistence {
-        if !(p.is_finite() && (0.0..1.0).contains(&p)) {
-            return Err(Error::Field(topchart::field::FieldError::Spec(format!(
-                "--persistence {p} must be in [0, 1)"
-            ))));
-        }
+    if let Some(p) = a.persistence
+        && !(p.is_finite() && (0.0..1.0).contains(&p))
+    {
+        return Err(Error::Field(topchart::field::FieldError::Spec(format!(
+            "--persistence {p} must be in [0, 1)"
+        ))));
     }
     Ok(FieldConfig {
         field: FieldOptions {

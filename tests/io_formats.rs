@@ -31,10 +31,10 @@ fn manifest() -> Vec<(String, usize, usize, String)> {
     for line in text.lines() {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
         // | file | format | V | F | faces | ...
-        if cells.len() > 6 {
-            if let (Ok(v), Ok(f)) = (cells[3].parse(), cells[4].parse()) {
-                rows.push((cells[1].to_owned(), v, f, cells[5].to_owned()));
-            }
+        if cells.len() > 6
+            && let (Ok(v), Ok(f)) = (cells[3].parse(), cells[4].parse())
+        {
+            rows.push((cells[1].to_owned(), v, f, cells[5].to_owned()));
         }
     }
     rows
