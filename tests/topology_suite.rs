@@ -165,7 +165,11 @@ fn harmonic_converges_to_the_analytic_solution_on_spheres() {
         let (m, _) = TriMesh::from_soup(&shapes::icosphere(level)).unwrap();
         let theta = |p: [f64; 3]| p[2].clamp(-1.0, 1.0).acos();
         // Finite inside the caps too (cap interiors do not couple to the free band).
-        let exact = |p: [f64; 3]| (theta(p).clamp(1e-3, 3.14) / 2.0).tan().ln();
+        let exact = |p: [f64; 3]| {
+            (theta(p).clamp(1e-3, std::f64::consts::PI - 1e-3) / 2.0)
+                .tan()
+                .ln()
+        };
         let cap = 0.5; // radians
         let mut values = Vec::new();
         for v in m.vertices() {
