@@ -17,6 +17,7 @@
 // Mesh code indexes several parallel arrays by the same element index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod chart;
 pub mod field;
 pub mod io;
 pub mod mesh;

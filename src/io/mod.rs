@@ -40,7 +40,7 @@ use std::path::Path;
 pub use error::{FaceProblem, IoError};
 pub use obj::{read_obj, write_obj, write_obj_to};
 pub use off::read_off;
-pub use ply::{read_ply, read_ply_vertex_property};
+pub use ply::{read_ply, read_ply_face_property, read_ply_vertex_property};
 pub use ply_write::{PlyEncoding, PlyOut, PlyProperty, PlyValues, write_ply, write_ply_to};
 pub use scalar::read_scalar_column;
 pub use stl::read_stl;

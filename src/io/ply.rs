@@ -643,6 +643,79 @@ pub fn read_ply_vertex_property(bytes: &[u8], name: &str) -> Result<Vec<f64>, Io
     })
 }
 
+/// Read the scalar face property `name` (any numeric type, converted to `f64`) from a PLY
+/// file held in memory, one value per file face (element `face`, in file order; polygons
+/// count once, see [`TriangleSoup::source_face`] for the triangles they become).
+/// Vertex positions are not required.
+pub fn read_ply_face_property(bytes: &[u8], name: &str) -> Result<Vec<f64>, IoError> {
+    fn face_values<B: Body>(
+        body: &mut B,
+        header: &Header,
+        name: &str,
+    ) -> Result<Vec<f64>, IoError> {
+        for el in &header.elements {
+            let stop = |s: Stop, found: u64| match s {
+                Stop::Eof => truncated(el, found),
+                Stop::Err(e) => e,
+            };
+            let wanted = if el.name == "face" {
+                Some(el.scalar(name).ok_or_else(|| IoError::NoSuchProperty {
+                    element: "face".into(),
+                    name: name.into(),
+                })?)
+            } else {
+                None
+            };
+            if wanted.is_none() {
+                if el.props.is_empty() {
+                    continue;
+                }
+                if let Some(r) = el.fixed_size().and_then(|s| body.skip_fixed(s, el.count)) {
+                    r.map_err(|found| truncated(el, found))?;
+                    continue;
+                }
+            }
+            let mut values = Vec::with_capacity(if wanted.is_some() { cap(el, body) } else { 0 });
+            for i in 0..el.count {
+                for (j, pr) in el.props.iter().enumerate() {
+                    match pr.kind {
+                        Kind::Scalar(ty) => {
+                            let v = body.value(ty).map_err(|s| stop(s, i))?;
+                            if wanted == Some(j) {
+                                values.push(v);
+                            }
+                        }
+                        Kind::List { count, item } => {
+                            let k = body.value(count).map_err(|s| stop(s, i))?;
+                            let k = list_len(k, el, i)?;
+                            body.skip_values(item, k).map_err(|s| stop(s, i))?;
+                        }
+                    }
+                }
+            }
+            if wanted.is_some() {
+                return Ok(values);
+            }
+        }
+        Err(IoError::NoSuchProperty {
+            element: "face".into(),
+            name: name.into(),
+        })
+    }
+    let header = parse_header(bytes)?;
+    let data = bytes.get(header.body..).unwrap_or_default();
+    match header.format {
+        Format::Ascii => face_values(
+            &mut Ascii {
+                toks: TokenStream::new(data, header.body_line),
+            },
+            &header,
+            name,
+        ),
+        Format::Binary { big } => face_values(&mut Bin { data, pos: 0, big }, &header, name),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -706,5 +779,56 @@ mod tests {
         assert!(e.to_string().contains("truncated"), "{e}");
         let b = b"ply\nformat ascii 1.0\nelement junk 1000000000000\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n";
         assert!(matches!(read_ply(b), Err(IoError::NoFaces)));
+    }
+    #[test]
+    fn face_property() {
+        // Binary big-endian: the face element carries a scalar before and after its list.
+        let b = be_file();
+        assert_eq!(read_ply_face_property(&b, "colour").unwrap(), vec![200.0]);
+        let e = read_ply_face_property(&b, "nope").unwrap_err();
+        assert!(matches!(e, IoError::NoSuchProperty { .. }), "{e}");
+        for cut in 0..b.len() - 4 {
+            assert!(
+                read_ply_face_property(&b[..cut], "colour").is_err(),
+                "cut at {cut}"
+            );
+        }
+        // Ascii, polygon faces count once each.
+        let a = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\nelement face 2\nproperty list uchar int vertex_indices\nproperty int chart\nproperty float w\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3 7 0.5\n3 0 2 3 -2 1.5\n";
+        assert_eq!(read_ply_face_property(a, "chart").unwrap(), vec![7.0, -2.0]);
+        assert_eq!(read_ply_face_property(a, "w").unwrap(), vec![0.5, 1.5]);
+        assert!(read_ply_face_property(a, "vertex_indices").is_err());
+        // Round trip through the writer (binary little endian).
+        let pos = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let tris = [[0u32, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+        let ids = [3, -1, i32::MAX, 0];
+        let mut bytes = Vec::new();
+        crate::io::write_ply_to(
+            &mut bytes,
+            &crate::io::PlyOut {
+                positions: &pos,
+                faces: &tris,
+                vertex_properties: vec![],
+                face_properties: vec![crate::io::PlyProperty {
+                    name: "chart".into(),
+                    values: crate::io::PlyValues::I32(&ids),
+                }],
+            },
+            crate::io::PlyEncoding::BinaryLittleEndian,
+        )
+        .unwrap();
+        let got = read_ply_face_property(&bytes, "chart").unwrap();
+        assert_eq!(got, ids.map(f64::from).to_vec());
+        // No face element at all.
+        let v = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nend_header\n1\n";
+        assert!(matches!(
+            read_ply_face_property(v, "chart"),
+            Err(IoError::NoSuchProperty { .. })
+        ));
     }
 }

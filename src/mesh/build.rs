@@ -764,6 +764,7 @@ impl TriMesh {
             n_input_vertices: nv,
             n_input_faces: nf,
             attributes: VertexAttributes::default(),
+            split_log: Vec::new(),
         };
         debug_assert!(an.usable.iter().all(|&u| u));
         (

@@ -82,6 +82,7 @@ impl TriMesh {
         let (a, b, c) = (self.from(h), self.to(h), self.opposite_vertex(h));
         let p = super::trimesh::lerp(self.position(a), self.position(b), t);
         let m = self.push_vertex(p, &[(a, 1.0 - t), (b, t)]);
+        self.split_log.push([a, b, m]);
 
         // Face f0 = (a, b, c) with h = a→b at corner k becomes (a, m, c); f2 = (m, b, c).
         let f0 = self.face(h);

@@ -52,6 +52,7 @@ pub struct TriMesh {
     pub(crate) n_input_vertices: usize,
     pub(crate) n_input_faces: usize,
     pub(crate) attributes: VertexAttributes,
+    pub(crate) split_log: Vec<[VertexId; 3]>,
 }
 
 impl TriMesh {
@@ -172,6 +173,12 @@ impl TriMesh {
     /// For every face, the input face it lies in.
     pub fn face_origins(&self) -> &[FaceId] {
         &self.face_origin
+    }
+
+    /// Every edge split so far, in order, as `[a, b, m]`: edge `a–b` became `a–m–b`. Layers
+    /// that keep curves as edge chains replay the log to stay in sync with the mesh.
+    pub fn edge_split_log(&self) -> &[[VertexId; 3]] {
+        &self.split_log
     }
 
     /// The named per-vertex channels.

@@ -1,0 +1,107 @@
+//! Layout curves kept as chains of mesh vertices, and the set of cut edges they make, both
+//! kept in sync with later edge splits by replaying [`TriMesh::edge_split_log`].
+
+use std::collections::{HashMap, HashSet};
+
+use crate::mesh::{TriMesh, VertexId};
+
+/// An undirected edge key.
+#[inline]
+pub fn key(a: VertexId, b: VertexId) -> (u32, u32) {
+    (a.0.min(b.0), a.0.max(b.0))
+}
+
+/// Curves (open or closed chains of vertices joined by mesh edges) and their edges.
+#[derive(Clone, Debug, Default)]
+pub struct Curves {
+    /// The chains. A closed chain does not repeat its first vertex.
+    pub chains: Vec<Chain>,
+    /// Undirected cut edges → the chain that owns them.
+    pub edges: HashMap<(u32, u32), u32>,
+    /// Vertices on any chain.
+    pub vertices: HashSet<u32>,
+    synced: usize,
+}
+
+/// One curve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// Vertices in order.
+    pub vertices: Vec<VertexId>,
+    /// Whether the last vertex joins the first.
+    pub closed: bool,
+    /// What the curve is.
+    pub kind: CurveKind,
+}
+
+/// The role of a curve in the layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CurveKind {
+    /// Iso-contour of a Reeb arc (index into the contour list).
+    Contour(u32),
+    /// A flow path.
+    Flow,
+    /// A spoke from a cap's extremum to its boundary.
+    Spoke,
+}
+
+impl Curves {
+    /// Starts tracking at the current state of `mesh` (earlier splits are ignored).
+    pub fn new(mesh: &TriMesh) -> Self {
+        Self {
+            synced: mesh.edge_split_log().len(),
+            ..Default::default()
+        }
+    }
+
+    /// Adds a chain (its consecutive vertices must be mesh edges); returns its index.
+    pub fn add(&mut self, vertices: Vec<VertexId>, closed: bool, kind: CurveKind) -> u32 {
+        let id = self.chains.len() as u32;
+        let n = vertices.len();
+        let m = if closed { n } else { n.saturating_sub(1) };
+        for i in 0..m {
+            self.edges
+                .insert(key(vertices[i], vertices[(i + 1) % n]), id);
+        }
+        for v in &vertices {
+            self.vertices.insert(v.0);
+        }
+        self.chains.push(Chain {
+            vertices,
+            closed,
+            kind,
+        });
+        id
+    }
+
+    /// Replays edge splits done since the last sync: a split cut edge `a–b` at `m` becomes
+    /// `a–m–b` in its chain and in the edge set.
+    pub fn sync(&mut self, mesh: &TriMesh) {
+        let log = mesh.edge_split_log();
+        for &[a, b, m] in &log[self.synced.min(log.len())..] {
+            let Some(id) = self.edges.remove(&key(a, b)) else {
+                continue;
+            };
+            self.edges.insert(key(a, m), id);
+            self.edges.insert(key(m, b), id);
+            self.vertices.insert(m.0);
+            let ch = &mut self.chains[id as usize];
+            let n = ch.vertices.len();
+            let m_pos = (0..n).find(|&i| {
+                let j = (i + 1) % n;
+                (j != 0 || ch.closed)
+                    && ((ch.vertices[i] == a && ch.vertices[j] == b)
+                        || (ch.vertices[i] == b && ch.vertices[j] == a))
+            });
+            if let Some(i) = m_pos {
+                ch.vertices.insert(i + 1, m);
+            }
+        }
+        self.synced = log.len();
+    }
+
+    /// Whether `a–b` is a cut edge.
+    pub fn is_cut(&self, a: VertexId, b: VertexId) -> bool {
+        self.edges.contains_key(&key(a, b))
+    }
+}

@@ -1,0 +1,8 @@
+//! Chartification (paper §4): coarse Reeb charts, rhombus charts around saddles, T-junction
+//! removal, and the resulting layout of 4- and 8-sided charts.
+//!
+//! - [`curves`]: layout curves as vertex chains, kept in sync with mesh edits.
+//! - [`regions`]: faces grouped into regions bounded by curves.
+
+pub mod curves;
+pub mod regions;
