@@ -66,6 +66,45 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Build the layout of 4- and 8-sided charts (coarse Reeb charts, rhombus charts around
+    /// saddles, T-junction removal).
+    ///
+    /// Writes DIR/charts.ply (the refined mesh: vertex property `f`, face property `chart`;
+    /// the first vertices are the input's, in order) and DIR/layout.json (critical points,
+    /// Reeb graph, charts with their corners, timings).
+    Chart {
+        /// Mesh file or builtin:NAME.
+        mesh: String,
+        #[command(flatten)]
+        field: FieldArgs,
+        #[command(flatten)]
+        layout: LayoutArgs,
+        /// Output directory (created if missing).
+        #[arg(short, long, value_name = "DIR")]
+        output: PathBuf,
+        /// Overwrite results already in the output directory.
+        #[arg(long)]
+        force: bool,
+        /// Keep only the largest connected component of the input.
+        #[arg(long)]
+        largest_component: bool,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Clone, Debug)]
+struct LayoutArgs {
+    /// Lower contour of each Reeb arc: the level below which A% of the arc's vertices lie.
+    #[arg(long = "a", default_value_t = 15.0, value_name = "A")]
+    a: f64,
+    /// Upper contour of each Reeb arc: the level below which B% of the arc's vertices lie.
+    #[arg(long = "b", default_value_t = 85.0, value_name = "B")]
+    b: f64,
+    /// Rhombus size around saddles: D times the mean edge length.
+    #[arg(long = "d", default_value_t = 3.0, value_name = "D")]
+    d: f64,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -94,6 +133,17 @@ struct FieldArgs {
     /// PLY vertex property read by --field file:PATH.ply.
     #[arg(long, default_value = "f", value_name = "NAME")]
     property: String,
+}
+
+impl FieldArgs {
+    fn laplacian_name(&self) -> String {
+        match self.laplacian {
+            LaplacianKind::Clamped => "clamped",
+            LaplacianKind::Cotangent => "cotan",
+            LaplacianKind::Uniform => "uniform",
+        }
+        .to_string()
+    }
 }
 
 fn parse_kind(s: &str, property: &str) -> Result<FieldKind, Error> {
@@ -278,6 +328,93 @@ fn field(
     Ok(ExitCode::SUCCESS)
 }
 
+fn layout_options(a: &LayoutArgs) -> Result<topchart::chart::LayoutOptions, Error> {
+    let bad = |m: String| Error::Field(topchart::field::FieldError::Spec(m));
+    if !(a.a > 0.0 && a.a < a.b && a.b < 100.0) {
+        return Err(bad(format!(
+            "--a {} and --b {} must satisfy 0 < a < b < 100",
+            a.a, a.b
+        )));
+    }
+    if !(a.d > 0.0 && a.d.is_finite()) {
+        return Err(bad(format!("--d {} must be positive", a.d)));
+    }
+    let mut o = topchart::chart::LayoutOptions::default();
+    o.contours.a = a.a;
+    o.contours.b = a.b;
+    o.d = a.d;
+    Ok(o)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn chart(
+    mesh: &str,
+    fargs: &FieldArgs,
+    largs: &LayoutArgs,
+    out: &std::path::Path,
+    force: bool,
+    largest: bool,
+    json: bool,
+) -> Result<ExitCode, Error> {
+    let t0 = std::time::Instant::now();
+    let cfg = field_config(fargs)?;
+    let lopts = layout_options(largs)?;
+    let input = pipeline::load(mesh, largest)?;
+    let topo = pipeline::topology(&input.mesh, &cfg)?;
+    let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
+    pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], force)?;
+    let params = pipeline::LayoutParameters {
+        field: topo.field.name.clone(),
+        laplacian: fargs.laplacian_name(),
+        a: lopts.contours.a,
+        b: lopts.contours.b,
+        bins: lopts.contours.bins,
+        d: lopts.d,
+        persistence: cfg
+            .persistence
+            .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
+    };
+    let total = t0.elapsed().as_secs_f64();
+    pipeline::write_layout_outputs(out, &input.mesh, &topo, &layout, &params, total)?;
+    let quads = layout
+        .charts
+        .iter()
+        .filter(|c| c.kind == topchart::chart::ChartKind::Quad)
+        .count();
+    let octagons = layout.charts.len() - quads;
+    if json {
+        let v = serde_json::json!({
+            "charts": layout.charts.len(), "quads": quads, "octagons": octagons,
+            "refined_vertices": layout.mesh.vertex_count(),
+            "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
+                "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
+                "total": total},
+            "output": out.display().to_string(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!(
+            "{mesh}: {} charts ({quads} quads, {octagons} octagons) on {} refined vertices",
+            layout.charts.len(),
+            layout.mesh.vertex_count()
+        );
+        println!(
+            "time: field {:.3} s, Reeb {:.3} s, charts {:.3} s, T-junction removal {:.3} s, total {:.3} s",
+            topo.field_seconds,
+            topo.reeb_seconds,
+            layout.chart_seconds,
+            layout.t_removal_seconds,
+            total
+        );
+        println!(
+            "wrote {} and {}",
+            out.join("charts.ply").display(),
+            out.join("layout.json").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -290,6 +427,15 @@ fn main() -> ExitCode {
             largest_component,
             json,
         } => field(mesh, f, output, *force, *largest_component, *json),
+        Command::Chart {
+            mesh,
+            field: f,
+            layout,
+            output,
+            force,
+            largest_component,
+            json,
+        } => chart(mesh, f, layout, output, *force, *largest_component, *json),
     };
     match result {
         Ok(code) => code,

@@ -27,6 +27,9 @@ pub enum Error {
     /// The Reeb graph could not be computed.
     #[error("{0}")]
     Reeb(#[from] ReebError),
+    /// The chartification failed.
+    #[error("{0}")]
+    Layout(#[from] crate::chart::LayoutError),
     /// An unknown `builtin:` shape.
     #[error("unknown built-in mesh '{0}' (known: {known})", known = shapes::BUILTIN_NAMES.join(", "))]
     UnknownBuiltin(String),
@@ -49,7 +52,7 @@ impl Error {
         match self {
             Error::Io(_) | Error::Invalid(_) | Error::UnknownBuiltin(_) => true,
             Error::Field(e) => !matches!(e, FieldError::Solver(_)),
-            Error::Reeb(_) => false,
+            Error::Reeb(_) | Error::Layout(_) => false,
             Error::OutputExists(_) | Error::OutputDir { .. } => true,
         }
     }
@@ -226,5 +229,125 @@ pub fn write_field_outputs(dir: &Path, mesh: &TriMesh, topo: &Topology) -> Resul
     let text = serde_json::to_string_pretty(&json).unwrap_or_default();
     crate::io::write_ply(&dir.join("field.ply"), &out, Default::default())?;
     crate::io::write_text(&dir.join("reeb.json"), &text)?;
+    Ok(())
+}
+
+/// `layout.json` (see the output contract in the README).
+#[derive(Serialize)]
+struct LayoutJson<'a> {
+    format: &'static str,
+    version: u32,
+    input: InputJson,
+    parameters: serde_json::Value,
+    critical_points: Vec<CriticalJson>,
+    reeb_graph: ReebGraphJson<'a>,
+    charts: Vec<ChartJson>,
+    timings_s: serde_json::Value,
+}
+
+#[derive(Serialize)]
+struct InputJson {
+    vertices: usize,
+    faces: usize,
+    euler_characteristic: i64,
+    genus: i64,
+}
+
+#[derive(Serialize)]
+struct CriticalJson {
+    vertex: u32,
+    kind: crate::topology::CriticalKind,
+    multiplicity: u32,
+    value: f64,
+}
+
+#[derive(Serialize)]
+struct ChartJson {
+    id: u32,
+    kind: crate::chart::ChartKind,
+    corners: Vec<u32>,
+}
+
+/// Parameters recorded in `layout.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct LayoutParameters {
+    /// Field name.
+    pub field: String,
+    /// Laplacian.
+    pub laplacian: String,
+    /// Contour quantiles and bins.
+    pub a: f64,
+    /// Upper contour quantile.
+    pub b: f64,
+    /// Bins.
+    pub bins: usize,
+    /// Rhombus size factor.
+    pub d: f64,
+    /// Persistence threshold used.
+    pub persistence: f64,
+}
+
+/// Writes `charts.ply` (refined mesh with vertex `f`, face `chart`) and `layout.json`.
+pub fn write_layout_outputs(
+    dir: &Path,
+    input: &TriMesh,
+    topo: &Topology,
+    layout: &crate::chart::Layout,
+    params: &LayoutParameters,
+    total_seconds: f64,
+) -> Result<(), Error> {
+    let m = &layout.mesh;
+    let faces = m.face_indices();
+    let chart: Vec<i32> = layout.chart_of_face.iter().map(|&c| c as i32).collect();
+    let f = m.attribute(crate::chart::layout::F).unwrap_or(&[]).to_vec();
+    let out = PlyOut::new(m.positions(), &faces)
+        .vertex_property("f", PlyValues::F64(&f))
+        .face_property("chart", PlyValues::I32(&chart));
+    let chi = input.euler_characteristic();
+    let json = LayoutJson {
+        format: "topchart-layout",
+        version: 1,
+        input: InputJson {
+            vertices: input.vertex_count(),
+            faces: input.face_count(),
+            euler_characteristic: chi,
+            genus: (2 - chi) / 2,
+        },
+        parameters: serde_json::to_value(params).unwrap_or_default(),
+        critical_points: topo
+            .critical_points
+            .iter()
+            .map(|c| CriticalJson {
+                vertex: c.vertex.0,
+                kind: c.kind,
+                multiplicity: c.multiplicity,
+                value: c.value,
+            })
+            .collect(),
+        reeb_graph: ReebGraphJson {
+            nodes: &topo.reeb.nodes,
+            arcs: &topo.reeb.arcs,
+            loops: topo.reeb.loops(),
+        },
+        charts: layout
+            .charts
+            .iter()
+            .map(|c| ChartJson {
+                id: c.id,
+                kind: c.kind,
+                corners: c.corners.iter().map(|v| v.0).collect(),
+            })
+            .collect(),
+        timings_s: serde_json::json!({
+            "field": topo.field_seconds,
+            "reeb": topo.reeb_seconds,
+            "chart": layout.chart_seconds,
+            "t_removal": layout.t_removal_seconds,
+            "total": total_seconds,
+        }),
+    };
+    let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+    crate::io::write_ply(&dir.join("charts.ply"), &out, Default::default())?;
+    crate::io::write_text(&dir.join("layout.json"), &text)?;
     Ok(())
 }

@@ -63,3 +63,29 @@ fn contours_cut_the_surface_into_reeb_regions() {
         );
     }
 }
+
+#[test]
+#[ignore = "chartification in progress (issue 4): run with --ignored"]
+fn layouts_on_good_meshes_probe() {
+    let mut failures = Vec::new();
+    for g in GOOD {
+        let m = mesh(g.file);
+        let t = topology(&m, &FieldConfig::default()).unwrap();
+        match topchart::chart::build_layout(&m, &t, &Default::default()) {
+            Ok(l) => {
+                let oct = l
+                    .charts
+                    .iter()
+                    .filter(|c| c.kind == topchart::chart::ChartKind::Octagon)
+                    .count();
+                println!("{}: {} charts ({} octagons)", g.file, l.charts.len(), oct);
+                l.mesh.validate().unwrap();
+            }
+            Err(e) => {
+                println!("{}: FAILED {e}", g.file);
+                failures.push(g.file);
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

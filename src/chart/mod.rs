@@ -3,6 +3,11 @@
 //!
 //! - [`curves`]: layout curves as vertex chains, kept in sync with mesh edits.
 //! - [`regions`]: faces grouped into regions bounded by curves.
+//! - [`layout`]: the algorithm end to end ([`build_layout`]).
 
 pub mod curves;
 pub mod regions;
+
+pub mod layout;
+
+pub use layout::{Chart, ChartKind, Layout, LayoutError, LayoutOptions, build_layout};

@@ -1,1 +1,1208 @@
-//! (being written)
+//! Steepest ascent and descent paths ("flow paths", paper §3.3) of a piecewise-linear function,
+//! kept apart from earlier paths by barriers (paper §4.4).
+//!
+//! A path is a list of [`SurfacePoint`]s; consecutive points lie in one face (the segment
+//! crosses it) or on one edge (the segment runs along it), so the path can be inserted into
+//! the mesh with [`embed_polyline`]. The function strictly increases (ascending) or decreases
+//! (descending) from each point to the next.
+//!
+//! # Walking
+//!
+//! At every point all *moves* are enumerated: along an incident edge to one of its endpoints,
+//! or through the interior of an incident face to a point on the part of its boundary that
+//! does not contain the current point. Each move has a *steepness*, the change of `f` per unit
+//! length (the paper's `δf = |f(vi) − f(vj)| / |vi − vj|` for edges; `|∇f|` for a move along
+//! the face gradient). The steepest admissible move is taken. Without barriers this is the
+//! plain steepest path: inside a face the path follows the gradient to the exit edge; on an
+//! edge whose two faces both flow back into it (a valley or ridge edge) it follows the edge; at
+//! a vertex it takes the steepest edge or the steepest face wedge whose gradient points into
+//! the wedge. A vertex with no strictly monotone move is an extremum ([`FlowEnd::Critical`]).
+//!
+//! # Barriers
+//!
+//! [`FlowOptions::barrier_vertices`] and [`FlowOptions::barrier_edges`] (earlier embedded paths,
+//! saddles) may not be touched: no move may end at a barrier vertex, run along a barrier edge
+//! or end on (that is, cross) a barrier edge. Stops take precedence: a stop vertex or a point
+//! on a stop edge may always be reached, which ends the path. When the steepest move would
+//! touch a barrier the path *deviates*: besides the gradient exit point, each face offers, on
+//! every admissible part of its boundary where `f` is higher (lower) than at the current
+//! point, the two points at [`FlowOptions::offset`] of that interval from its ends; the
+//! steepest of all admissible moves wins. A path pushed by the flow against an earlier path
+//! therefore runs beside it, through the faces next to it, crossing their edges at a fraction
+//! of their length away from it, instead of merging into it. Only when no admissible strictly
+//! monotone move exists is [`TraceError::Blocked`] returned.
+
+use std::collections::HashSet;
+
+use crate::mesh::trimesh::{cross, dot, norm, scale, sub};
+use crate::mesh::{EditError, FaceId, HalfedgeId, SurfacePoint, TriMesh, VertexId};
+
+use super::embed::{EmbedOptions, embed_polyline, normalize_point};
+
+/// Errors of flow tracing and polyline embedding.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TraceError {
+    /// Every strictly monotone continuation touches a barrier (the point is not an extremum).
+    #[error("flow path blocked by barriers at {at:?} after {steps} steps")]
+    Blocked {
+        /// Where the path got stuck.
+        at: SurfacePoint,
+        /// Number of moves made before.
+        steps: usize,
+    },
+    /// Two consecutive vertices of an embedded chain are not joined by an edge.
+    #[error("embedded chain is broken: {a} and {b} are not joined by an edge")]
+    NotConnected {
+        /// The first vertex.
+        a: VertexId,
+        /// The second vertex.
+        b: VertexId,
+    },
+    /// Two consecutive polyline points share no face (or edge) of the mesh.
+    #[error("polyline points {index} and {} share no face of the mesh", .index + 1)]
+    NotAdjacent {
+        /// Index of the first point.
+        index: usize,
+    },
+    /// A polyline point could not be located on the mesh as modified by earlier insertions.
+    #[error("polyline point {index} could not be embedded")]
+    EmbedFailed {
+        /// Index of the point.
+        index: usize,
+    },
+    /// The path needed more than [`FlowOptions::max_steps`] moves.
+    #[error("flow path exceeded {limit} steps")]
+    TooManySteps {
+        /// The limit.
+        limit: usize,
+    },
+    /// The mesh has no vertex attribute of this name.
+    #[error("mesh has no vertex attribute '{0}'")]
+    NoAttribute(String),
+    /// A point refers to a missing element or has an invalid parameter.
+    #[error("point {index} ({point:?}) is not on the mesh")]
+    InvalidPoint {
+        /// Index of the point (0 for a start point).
+        index: usize,
+        /// The point.
+        point: SurfacePoint,
+    },
+    /// The function does not have one value per vertex.
+    #[error("function has {found} values for {expected} vertices")]
+    FunctionLength {
+        /// Number of vertices.
+        expected: usize,
+        /// Number of values.
+        found: usize,
+    },
+    /// The function is NaN or infinite at a vertex.
+    #[error("function value at {0} is not finite")]
+    NonFinite(VertexId),
+    /// A mesh edit failed.
+    #[error("{0}")]
+    Edit(#[from] EditError),
+}
+
+/// Which way a flow path goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Direction {
+    /// Steepest ascent: `f` strictly increases; ends at a maximum.
+    Ascend,
+    /// Steepest descent: `f` strictly decreases; ends at a minimum.
+    Descend,
+}
+
+impl Direction {
+    /// `+1` for [`Direction::Ascend`], `-1` for [`Direction::Descend`].
+    pub fn sign(self) -> f64 {
+        match self {
+            Direction::Ascend => 1.0,
+            Direction::Descend => -1.0,
+        }
+    }
+
+    /// The other direction.
+    pub fn reverse(self) -> Self {
+        match self {
+            Direction::Ascend => Direction::Descend,
+            Direction::Descend => Direction::Ascend,
+        }
+    }
+}
+
+/// Where flow paths end (besides extrema): e.g. embedded contours.
+///
+/// A vertex counts as reached when it is a stop vertex *or* an endpoint of a stop edge.
+pub trait StopSet {
+    /// Whether the (undirected) edge of `h` belongs to the stop set.
+    fn is_stop_edge(&self, mesh: &TriMesh, h: HalfedgeId) -> bool;
+    /// Whether `v` belongs to the stop set.
+    fn is_stop_vertex(&self, v: VertexId) -> bool;
+}
+
+/// A set of undirected edges, stored as sorted vertex pairs.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EdgeSet {
+    edges: HashSet<(VertexId, VertexId)>,
+}
+
+#[inline]
+fn edge_key(a: VertexId, b: VertexId) -> (VertexId, VertexId) {
+    if a <= b { (a, b) } else { (b, a) }
+}
+
+impl EdgeSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds edge `a–b`; returns whether it was new.
+    pub fn insert(&mut self, a: VertexId, b: VertexId) -> bool {
+        self.edges.insert(edge_key(a, b))
+    }
+
+    /// Removes edge `a–b`; returns whether it was present.
+    pub fn remove(&mut self, a: VertexId, b: VertexId) -> bool {
+        self.edges.remove(&edge_key(a, b))
+    }
+
+    /// Whether edge `a–b` is in the set.
+    pub fn contains(&self, a: VertexId, b: VertexId) -> bool {
+        self.edges.contains(&edge_key(a, b))
+    }
+
+    /// Whether the edge of half-edge `h` is in the set (`false` for a missing half-edge).
+    pub fn contains_halfedge(&self, mesh: &TriMesh, h: HalfedgeId) -> bool {
+        h.idx() < mesh.halfedge_count() && self.contains(mesh.from(h), mesh.to(h))
+    }
+
+    /// Adds every edge `chain[i]–chain[i + 1]` of a vertex chain.
+    pub fn insert_chain(&mut self, chain: &[VertexId]) {
+        for w in chain.windows(2) {
+            if w[0] != w[1] {
+                self.insert(w[0], w[1]);
+            }
+        }
+    }
+
+    /// Keeps the set in sync with edge splits: for every `[a, b, m]` (edge `a–b` became
+    /// `a–m–b`, see [`TriMesh::edge_split_log`]) an `a–b` in the set is replaced by `a–m`
+    /// and `m–b`. Returns how many edges were replaced.
+    pub fn replay_splits(&mut self, log: &[[VertexId; 3]]) -> usize {
+        let mut n = 0;
+        for &[a, b, m] in log {
+            if self.remove(a, b) {
+                self.insert(a, m);
+                self.insert(m, b);
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Number of edges.
+    pub fn len(&self) -> usize {
+        self.edges.len()
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.edges.is_empty()
+    }
+
+    /// The edges as sorted pairs, in no particular order.
+    pub fn iter(&self) -> impl Iterator<Item = (VertexId, VertexId)> + '_ {
+        self.edges.iter().copied()
+    }
+}
+
+impl FromIterator<(VertexId, VertexId)> for EdgeSet {
+    fn from_iter<I: IntoIterator<Item = (VertexId, VertexId)>>(iter: I) -> Self {
+        let mut s = Self::new();
+        for (a, b) in iter {
+            s.insert(a, b);
+        }
+        s
+    }
+}
+
+impl StopSet for EdgeSet {
+    fn is_stop_edge(&self, mesh: &TriMesh, h: HalfedgeId) -> bool {
+        self.contains_halfedge(mesh, h)
+    }
+
+    fn is_stop_vertex(&self, _v: VertexId) -> bool {
+        false
+    }
+}
+
+/// A set of vertices.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct VertexSet {
+    vertices: HashSet<VertexId>,
+}
+
+impl VertexSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds `v`; returns whether it was new.
+    pub fn insert(&mut self, v: VertexId) -> bool {
+        self.vertices.insert(v)
+    }
+
+    /// Removes `v`; returns whether it was present.
+    pub fn remove(&mut self, v: VertexId) -> bool {
+        self.vertices.remove(&v)
+    }
+
+    /// Whether `v` is in the set.
+    pub fn contains(&self, v: VertexId) -> bool {
+        self.vertices.contains(&v)
+    }
+
+    /// Number of vertices.
+    pub fn len(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+
+    /// The vertices, in no particular order.
+    pub fn iter(&self) -> impl Iterator<Item = VertexId> + '_ {
+        self.vertices.iter().copied()
+    }
+}
+
+impl FromIterator<VertexId> for VertexSet {
+    fn from_iter<I: IntoIterator<Item = VertexId>>(iter: I) -> Self {
+        Self {
+            vertices: iter.into_iter().collect(),
+        }
+    }
+}
+
+impl Extend<VertexId> for VertexSet {
+    fn extend<I: IntoIterator<Item = VertexId>>(&mut self, iter: I) {
+        self.vertices.extend(iter);
+    }
+}
+
+impl StopSet for VertexSet {
+    fn is_stop_edge(&self, _mesh: &TriMesh, _h: HalfedgeId) -> bool {
+        false
+    }
+
+    fn is_stop_vertex(&self, v: VertexId) -> bool {
+        self.contains(v)
+    }
+}
+
+/// The empty stop set: paths run to an extremum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoStop;
+
+impl StopSet for NoStop {
+    fn is_stop_edge(&self, _mesh: &TriMesh, _h: HalfedgeId) -> bool {
+        false
+    }
+
+    fn is_stop_vertex(&self, _v: VertexId) -> bool {
+        false
+    }
+}
+
+/// Stop edges and stop vertices together.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Stops {
+    /// Stop edges (e.g. embedded contours).
+    pub edges: EdgeSet,
+    /// Stop vertices.
+    pub vertices: VertexSet,
+}
+
+impl StopSet for Stops {
+    fn is_stop_edge(&self, mesh: &TriMesh, h: HalfedgeId) -> bool {
+        self.edges.contains_halfedge(mesh, h)
+    }
+
+    fn is_stop_vertex(&self, v: VertexId) -> bool {
+        self.vertices.contains(v)
+    }
+}
+
+/// Default of [`FlowOptions::max_steps`].
+pub const DEFAULT_MAX_STEPS: usize = 100_000;
+/// Default of [`FlowOptions::snap`].
+pub const DEFAULT_FLOW_SNAP: f64 = 2e-3;
+/// Default of [`FlowOptions::offset`].
+pub const DEFAULT_OFFSET: f64 = 0.2;
+
+/// Options of [`trace_flow`].
+///
+/// Defaults: no barriers, `max_steps = 100_000`, `snap = 2e-3`, `offset = 0.2`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowOptions {
+    /// Vertices the path may not pass through (earlier paths, saddles) unless they are stops.
+    pub barrier_vertices: VertexSet,
+    /// Edges the path may not run along or cross (earlier paths) unless they are stops.
+    pub barrier_edges: EdgeSet,
+    /// Maximum number of moves before [`TraceError::TooManySteps`].
+    pub max_steps: usize,
+    /// Edge points closer than this fraction of the edge to an end become that vertex; no
+    /// point is ever produced strictly closer to a vertex. Keep it above
+    /// [`EmbedOptions::snap`] so embedding never snaps a traced point (clamped to `[0, 0.1]`).
+    pub snap: f64,
+    /// Where deviating moves cross an admissible boundary interval: at this fraction of the
+    /// interval from its ends (clamped to `[0.01, 0.5]`). Smaller values keep a deviating
+    /// path closer to the barrier it avoids (and steeper).
+    pub offset: f64,
+}
+
+impl Default for FlowOptions {
+    fn default() -> Self {
+        Self {
+            barrier_vertices: VertexSet::new(),
+            barrier_edges: EdgeSet::new(),
+            max_steps: DEFAULT_MAX_STEPS,
+            snap: DEFAULT_FLOW_SNAP,
+            offset: DEFAULT_OFFSET,
+        }
+    }
+}
+
+/// How a flow path ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FlowEnd {
+    /// The path reached the stop set at this point (the last point of the path).
+    Stop(SurfacePoint),
+    /// The path reached a vertex without strictly monotone continuation: a maximum when
+    /// ascending, a minimum when descending.
+    Critical(VertexId),
+}
+
+impl FlowEnd {
+    /// The end point.
+    pub fn point(&self) -> SurfacePoint {
+        match *self {
+            FlowEnd::Stop(p) => p,
+            FlowEnd::Critical(v) => SurfacePoint::Vertex(v),
+        }
+    }
+}
+
+/// A traced flow path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowPath {
+    /// The points from the start to the end; consecutive points share a face or an edge and
+    /// `f` is strictly monotone along them.
+    pub points: Vec<SurfacePoint>,
+    /// How the path ended.
+    pub end: FlowEnd,
+}
+
+/// The gradient of the piecewise-linear `f` on `face` (paper eq. 1: the vector in the face
+/// plane whose dot products with the edges are the differences of `f`). `None` for a missing
+/// face, a function of the wrong length or a degenerate face.
+pub fn face_gradient(mesh: &TriMesh, f: &[f64], face: FaceId) -> Option<[f64; 3]> {
+    if face.idx() >= mesh.face_count() || f.len() != mesh.vertex_count() {
+        return None;
+    }
+    let v = mesh.face_vertices(face);
+    let p = v.map(|x| mesh.position(x));
+    let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+    let nn = dot(n, n);
+    if !(nn > 0.0) {
+        return None;
+    }
+    // ∇f = n × (Σ f_i e_i) / |n|², e_i the edge opposite corner i (counter-clockwise).
+    let e = [sub(p[2], p[1]), sub(p[0], p[2]), sub(p[1], p[0])];
+    let mut s = [0.0; 3];
+    for i in 0..3 {
+        let fi = f[v[i].idx()];
+        for k in 0..3 {
+            s[k] += fi * e[i][k];
+        }
+    }
+    Some(scale(cross(n, s), 1.0 / nn))
+}
+
+/// The steepest strictly monotone edge out of `v` (largest `|f(w) − f(v)| / |w − v|` among
+/// neighbours `w` with `f(w) > f(v)` ascending, `<` descending), as the outgoing half-edge
+/// `v → w`. With `within = Some((first, last))` only the outgoing half-edges from `first` to
+/// `last` counter-clockwise (inclusive) are considered, e.g. one lower or upper wedge of a
+/// saddle. `None` when there is no such edge or the input is inconsistent (`v` missing, `f`
+/// of the wrong length, `first`/`last` not outgoing from `v`).
+pub fn steepest_neighbor(
+    mesh: &TriMesh,
+    f: &[f64],
+    v: VertexId,
+    dir: Direction,
+    within: Option<(HalfedgeId, HalfedgeId)>,
+) -> Option<HalfedgeId> {
+    if v.idx() >= mesh.vertex_count() || f.len() != mesh.vertex_count() {
+        return None;
+    }
+    let out: Vec<HalfedgeId> = mesh.outgoing(v).take(mesh.halfedge_count() + 1).collect();
+    let range: Vec<HalfedgeId> = match within {
+        None => out,
+        Some((first, last)) => {
+            let i0 = out.iter().position(|&h| h == first)?;
+            out.iter().position(|&h| h == last)?;
+            let mut r = Vec::new();
+            for k in 0..out.len() {
+                let h = out[(i0 + k) % out.len()];
+                r.push(h);
+                if h == last {
+                    break;
+                }
+            }
+            r
+        }
+    };
+    let s = dir.sign();
+    let fv = s * f[v.idx()];
+    let mut best: Option<(f64, HalfedgeId)> = None;
+    for h in range {
+        let w = mesh.to(h);
+        let df = s * f[w.idx()] - fv;
+        let len = mesh.edge_length(h);
+        if !(df > 0.0 && len > 0.0) {
+            continue;
+        }
+        let slope = df / len;
+        if best.is_none_or(|(b, _)| slope > b) {
+            best = Some((slope, h));
+        }
+    }
+    best.map(|(_, h)| h)
+}
+
+/// Traces the steepest ascending or descending path of `f` from `start` (see the module
+/// documentation) until it reaches the stop set ([`FlowEnd::Stop`]) or an extremum
+/// ([`FlowEnd::Critical`]). The start point is tested neither against the stop set nor
+/// against the barriers.
+///
+/// # Errors
+///
+/// [`TraceError::FunctionLength`], [`TraceError::NonFinite`], [`TraceError::InvalidPoint`]
+/// for bad input; [`TraceError::Blocked`] when barriers leave no strictly monotone move;
+/// [`TraceError::TooManySteps`].
+pub fn trace_flow(
+    mesh: &TriMesh,
+    f: &[f64],
+    start: SurfacePoint,
+    dir: Direction,
+    stop: &dyn StopSet,
+    opts: &FlowOptions,
+) -> Result<FlowPath, TraceError> {
+    if f.len() != mesh.vertex_count() {
+        return Err(TraceError::FunctionLength {
+            expected: mesh.vertex_count(),
+            found: f.len(),
+        });
+    }
+    if let Some(i) = f.iter().position(|x| !x.is_finite()) {
+        return Err(TraceError::NonFinite(VertexId::new(i)));
+    }
+    let start = normalize_point(mesh, start).ok_or(TraceError::InvalidPoint {
+        index: 0,
+        point: start,
+    })?;
+    let snap = if opts.snap.is_finite() {
+        opts.snap.clamp(0.0, 0.1)
+    } else {
+        DEFAULT_FLOW_SNAP
+    };
+    let offset = if opts.offset.is_finite() {
+        opts.offset.clamp(0.01, 0.5)
+    } else {
+        DEFAULT_OFFSET
+    };
+    let ctx = Ctx {
+        mesh,
+        f,
+        sign: dir.sign(),
+        stop,
+        opts,
+        snap,
+        offset,
+    };
+    let mut cur = start;
+    let mut g_cur = ctx.g_at(cur);
+    let mut points = vec![cur];
+    let mut cands: Vec<Cand> = Vec::new();
+    for step in 0..=opts.max_steps {
+        if step > 0 && ctx.is_stop_point(cur) {
+            return Ok(FlowPath {
+                points,
+                end: FlowEnd::Stop(cur),
+            });
+        }
+        cands.clear();
+        ctx.candidates(cur, g_cur, &mut cands);
+        let best = cands.iter().copied().fold(None::<Cand>, |b, c| match b {
+            Some(b) if !(c.score > b.score) => Some(b),
+            _ => Some(c),
+        });
+        let Some(best) = best else {
+            if let SurfacePoint::Vertex(v) = cur
+                && !ctx.has_higher_neighbor(v, g_cur)
+            {
+                return Ok(FlowPath {
+                    points,
+                    end: FlowEnd::Critical(v),
+                });
+            }
+            return Err(TraceError::Blocked {
+                at: cur,
+                steps: step,
+            });
+        };
+        if step == opts.max_steps {
+            break;
+        }
+        cur = best.target;
+        g_cur = best.g;
+        points.push(cur);
+    }
+    Err(TraceError::TooManySteps {
+        limit: opts.max_steps,
+    })
+}
+
+/// Traces a flow path on the current mesh (reading `f` from the vertex attribute
+/// `f_attribute`) and embeds it with [`embed_polyline`]. Returns the vertex chain (start
+/// vertex first) and how the path ended, with [`FlowEnd::Stop`] holding the embedded end
+/// vertex.
+///
+/// Embedding splits edges, so edge sets kept by the caller (stops, barriers) must be updated,
+/// e.g. with [`EdgeSet::replay_splits`] over the new entries of [`TriMesh::edge_split_log`].
+/// On an embedding error the mesh may already contain some of the path's vertices (it stays
+/// valid).
+pub fn trace_and_embed(
+    mesh: &mut TriMesh,
+    f_attribute: &str,
+    start: SurfacePoint,
+    dir: Direction,
+    stop: &dyn StopSet,
+    opts: &FlowOptions,
+    embed_opts: &EmbedOptions,
+) -> Result<(Vec<VertexId>, FlowEnd), TraceError> {
+    let path = {
+        let f = mesh
+            .attribute(f_attribute)
+            .ok_or_else(|| TraceError::NoAttribute(f_attribute.to_string()))?;
+        trace_flow(mesh, f, start, dir, stop, opts)?
+    };
+    let chain = embed_polyline(mesh, &path.points, embed_opts)?;
+    let last = *chain.last().ok_or(TraceError::EmbedFailed { index: 0 })?;
+    let end = match path.end {
+        FlowEnd::Stop(_) => FlowEnd::Stop(SurfacePoint::Vertex(last)),
+        FlowEnd::Critical(v) => {
+            if v != last {
+                return Err(TraceError::NotConnected { a: last, b: v });
+            }
+            FlowEnd::Critical(v)
+        }
+    };
+    Ok((chain, end))
+}
+
+// ----- internals -----
+
+/// A possible move: its end point, the value of `s·f` there and its steepness.
+#[derive(Clone, Copy, Debug)]
+struct Cand {
+    target: SurfacePoint,
+    g: f64,
+    score: f64,
+}
+
+/// Where the current point lies relative to one face.
+#[derive(Clone, Copy, Debug)]
+enum InFace {
+    /// At corner `k`.
+    Corner(usize),
+    /// On half-edge `3f + k` (corner `k` to `k + 1`) at parameter `t`.
+    OnEdge(usize, f64),
+    /// Inside, with barycentric coordinates.
+    Inside([f64; 3]),
+}
+
+/// A face in a local 2D frame with the values of `s·f` at its corners.
+struct Frame {
+    v: [VertexId; 3],
+    q: [[f64; 2]; 3],
+    g: [f64; 3],
+}
+
+#[inline]
+fn cross2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+#[inline]
+fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+#[inline]
+fn lerp2(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+}
+
+#[inline]
+fn norm2(a: [f64; 2]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1]).sqrt()
+}
+
+/// The smallest rise of `s·f` accepted as strictly monotone between values of this size.
+#[inline]
+fn rise_tol(range: f64, magnitude: f64) -> f64 {
+    1e-10 * range.abs() + 8.0 * f64::EPSILON * magnitude.abs()
+}
+
+struct Ctx<'a> {
+    mesh: &'a TriMesh,
+    f: &'a [f64],
+    sign: f64,
+    stop: &'a dyn StopSet,
+    opts: &'a FlowOptions,
+    snap: f64,
+    offset: f64,
+}
+
+impl Ctx<'_> {
+    #[inline]
+    fn g(&self, v: VertexId) -> f64 {
+        self.sign * self.f[v.idx()]
+    }
+
+    fn g_at(&self, p: SurfacePoint) -> f64 {
+        self.sign * p.interpolate(self.mesh, self.f)
+    }
+
+    /// Every half-edge at `v` with the neighbour it leads to (also the incoming boundary
+    /// half-edge of a boundary vertex).
+    fn vertex_edges(&self, v: VertexId) -> Vec<(HalfedgeId, VertexId)> {
+        let m = self.mesh;
+        let mut out = Vec::new();
+        for h in m.outgoing(v).take(m.halfedge_count() + 1) {
+            out.push((h, m.to(h)));
+            let p = m.prev(h);
+            if m.is_boundary_halfedge(p) {
+                out.push((p, m.from(p)));
+            }
+        }
+        out
+    }
+
+    fn stop_edge(&self, h: HalfedgeId) -> bool {
+        self.stop.is_stop_edge(self.mesh, h)
+    }
+
+    fn stop_vertex(&self, v: VertexId) -> bool {
+        self.stop.is_stop_vertex(v) || self.vertex_edges(v).iter().any(|&(h, _)| self.stop_edge(h))
+    }
+
+    fn is_stop_point(&self, p: SurfacePoint) -> bool {
+        match p {
+            SurfacePoint::Vertex(v) => self.stop_vertex(v),
+            SurfacePoint::Edge(h, _) => self.stop_edge(h),
+            SurfacePoint::Face(..) => false,
+        }
+    }
+
+    /// Whether a path may run along or end on the edge of `h`.
+    fn edge_ok(&self, h: HalfedgeId) -> bool {
+        !self.opts.barrier_edges.contains_halfedge(self.mesh, h) || self.stop_edge(h)
+    }
+
+    /// Whether a path may end a move at `v`.
+    fn vertex_ok(&self, v: VertexId) -> bool {
+        !self.opts.barrier_vertices.contains(v) || self.stop_vertex(v)
+    }
+
+    fn has_higher_neighbor(&self, v: VertexId, g_v: f64) -> bool {
+        self.vertex_edges(v).iter().any(|&(_, w)| {
+            let gw = self.g(w);
+            gw - g_v > rise_tol(gw - g_v, g_v.abs().max(gw.abs()))
+        })
+    }
+
+    fn frame(&self, face: FaceId) -> Option<Frame> {
+        let m = self.mesh;
+        let v = m.face_vertices(face);
+        let p = v.map(|x| m.position(x));
+        let e1 = sub(p[1], p[0]);
+        let l = norm(e1);
+        let d2 = sub(p[2], p[0]);
+        let n = cross(e1, d2);
+        let nl = norm(n);
+        if !(l > 0.0 && nl > 0.0) {
+            return None;
+        }
+        let u = scale(e1, 1.0 / l);
+        let w = cross(scale(n, 1.0 / nl), u);
+        let q2 = [dot(d2, u), dot(d2, w)];
+        if !(q2[1] > 0.0) {
+            return None;
+        }
+        Some(Frame {
+            v,
+            q: [[0.0, 0.0], [l, 0.0], q2],
+            g: v.map(|x| self.g(x)),
+        })
+    }
+
+    /// All admissible strictly monotone moves from `cur`.
+    fn candidates(&self, cur: SurfacePoint, g_cur: f64, out: &mut Vec<Cand>) {
+        let m = self.mesh;
+        let p3 = cur.position(m);
+        match cur {
+            SurfacePoint::Vertex(v) => {
+                for (h, w) in self.vertex_edges(v) {
+                    self.edge_move(p3, g_cur, h, w, out);
+                }
+                for h in m.outgoing(v).take(m.halfedge_count() + 1) {
+                    self.face_moves(m.face(h), InFace::Corner((h.0 % 3) as usize), g_cur, out);
+                }
+            }
+            SurfacePoint::Edge(h, t) => {
+                self.edge_move(p3, g_cur, h, m.from(h), out);
+                self.edge_move(p3, g_cur, h, m.to(h), out);
+                self.face_moves(m.face(h), InFace::OnEdge((h.0 % 3) as usize, t), g_cur, out);
+                let tw = m.twin(h);
+                if tw.is_valid() {
+                    self.face_moves(
+                        m.face(tw),
+                        InFace::OnEdge((tw.0 % 3) as usize, 1.0 - t),
+                        g_cur,
+                        out,
+                    );
+                }
+            }
+            SurfacePoint::Face(face, b) => {
+                self.face_moves(face, InFace::Inside(b), g_cur, out);
+            }
+        }
+    }
+
+    /// A move along the edge of `h` from `p` to its endpoint `w`.
+    fn edge_move(&self, p: [f64; 3], g_cur: f64, h: HalfedgeId, w: VertexId, out: &mut Vec<Cand>) {
+        let gw = self.g(w);
+        let rise = gw - g_cur;
+        if !(rise > rise_tol(rise, g_cur.abs().max(gw.abs()))) {
+            return;
+        }
+        if !self.edge_ok(h) || !self.vertex_ok(w) {
+            return;
+        }
+        let d = norm(sub(self.mesh.position(w), p));
+        if d > 0.0 {
+            out.push(Cand {
+                target: SurfacePoint::Vertex(w),
+                g: gw,
+                score: rise / d,
+            });
+        }
+    }
+
+    /// Moves through the interior of `face` from the current point (at `loc` in it).
+    fn face_moves(&self, face: FaceId, loc: InFace, g_cur: f64, out: &mut Vec<Cand>) {
+        let Some(fr) = self.frame(face) else {
+            return;
+        };
+        let q = fr.q;
+        let gv = fr.g;
+        let gmax = gv[0].max(gv[1]).max(gv[2]);
+        let gmin = gv[0].min(gv[1]).min(gv[2]);
+        let rise = rise_tol(gmax - gmin, gmax.abs().max(gmin.abs()));
+        let p = match loc {
+            InFace::Corner(k) => q[k],
+            InFace::OnEdge(k, t) => lerp2(q[k], q[(k + 1) % 3], t),
+            InFace::Inside(b) => [
+                b[0] * q[0][0] + b[1] * q[1][0] + b[2] * q[2][0],
+                b[0] * q[0][1] + b[1] * q[1][1] + b[2] * q[2][1],
+            ],
+        };
+        // Boundary edges (by corner index e: corner e to e + 1) a move may end on, and the
+        // corners reachable through the interior.
+        let (exits, corners): (&[usize], &[usize]) = match loc {
+            InFace::Corner(k) => (&EXITS_CORNER[k], &[]),
+            InFace::OnEdge(k, _) => (&EXITS_EDGE[k], &OPPOSITE[k]),
+            InFace::Inside(_) => (&[0, 1, 2], &[0, 1, 2]),
+        };
+        let base = 3 * face.0;
+        let try_target = |target: SurfacePoint, at: [f64; 2], g: f64, out: &mut Vec<Cand>| {
+            if !(g - g_cur > rise) {
+                return;
+            }
+            match target {
+                SurfacePoint::Vertex(w) => {
+                    if !self.vertex_ok(w) {
+                        return;
+                    }
+                    // A move to a corner sharing an edge with the current point runs along it.
+                    let c = fr.v.iter().position(|&x| x == w);
+                    if let Some(c) = c
+                        && let Some(e) = along_edge(loc, c)
+                        && !self.edge_ok(HalfedgeId(base + e as u32))
+                    {
+                        return;
+                    }
+                }
+                SurfacePoint::Edge(h, _) => {
+                    if !self.edge_ok(h) {
+                        return;
+                    }
+                }
+                SurfacePoint::Face(..) => {}
+            }
+            let d = norm2(sub2(at, p));
+            if d > 0.0 {
+                out.push(Cand {
+                    target,
+                    g,
+                    score: (g - g_cur) / d,
+                });
+            }
+        };
+        // The point on edge e at parameter s, snapped to a corner near the ends.
+        let edge_point = |e: usize, s: f64| -> (SurfacePoint, [f64; 2], f64) {
+            let e1 = (e + 1) % 3;
+            if s < self.snap {
+                (SurfacePoint::Vertex(fr.v[e]), q[e], gv[e])
+            } else if s > 1.0 - self.snap {
+                (SurfacePoint::Vertex(fr.v[e1]), q[e1], gv[e1])
+            } else {
+                (
+                    SurfacePoint::Edge(HalfedgeId(base + e as u32), s),
+                    lerp2(q[e], q[e1], s),
+                    (1.0 - s) * gv[e] + s * gv[e1],
+                )
+            }
+        };
+
+        // 1. Along the gradient, when it points into the face.
+        let gx = (gv[1] - gv[0]) / q[1][0];
+        let gy = (gv[2] - gv[0] - gx * q[2][0]) / q[2][1];
+        let grad = [gx, gy];
+        let enters = match loc {
+            InFace::Corner(k) => {
+                let (a, b) = (sub2(q[(k + 1) % 3], q[k]), sub2(q[(k + 2) % 3], q[k]));
+                cross2(a, grad) > 0.0 && cross2(grad, b) > 0.0
+            }
+            InFace::OnEdge(k, _) => cross2(sub2(q[(k + 1) % 3], q[k]), grad) > 0.0,
+            InFace::Inside(_) => true,
+        };
+        if enters && gx.is_finite() && gy.is_finite() && norm2(grad) > 0.0 {
+            let mut exit: Option<(f64, usize, f64)> = None;
+            for &e in exits {
+                let (a, b) = (q[e], q[(e + 1) % 3]);
+                let ab = sub2(b, a);
+                let denom = cross2(grad, ab);
+                if denom == 0.0 {
+                    continue;
+                }
+                let tau = cross2(sub2(a, p), ab) / denom;
+                let s = cross2(sub2(p, a), grad) / cross2(ab, grad);
+                if tau > 0.0 && (-1e-9..=1.0 + 1e-9).contains(&s) && exit.is_none_or(|x| tau < x.0)
+                {
+                    exit = Some((tau, e, s.clamp(0.0, 1.0)));
+                }
+            }
+            if let Some((_, e, s)) = exit {
+                let (t, at, g) = edge_point(e, s);
+                try_target(t, at, g, out);
+            }
+        }
+
+        // 2. Corners reachable through the interior.
+        for &c in corners {
+            try_target(SurfacePoint::Vertex(fr.v[c]), q[c], gv[c], out);
+        }
+
+        // 3. Deviations: inside every admissible interval of an exit edge where s·f is higher,
+        //    the points at `offset` of the interval from its ends.
+        for &e in exits {
+            let h = HalfedgeId(base + e as u32);
+            if !self.edge_ok(h) {
+                continue;
+            }
+            let e1 = (e + 1) % 3;
+            let (ga, gb) = (gv[e], gv[e1]);
+            let level = g_cur + rise;
+            let (mut lo, mut hi) = if gb > ga {
+                ((level - ga) / (gb - ga), 1.0)
+            } else if ga > gb {
+                (0.0, (level - ga) / (gb - ga))
+            } else if ga > level {
+                (0.0, 1.0)
+            } else {
+                continue;
+            };
+            lo = lo.max(self.snap);
+            hi = hi.min(1.0 - self.snap);
+            if !(hi - lo > 1e-12) {
+                continue;
+            }
+            let w = self.offset * (hi - lo);
+            for s in [lo + w, hi - w] {
+                let s = s.clamp(lo, hi);
+                let target = SurfacePoint::Edge(h, s);
+                try_target(target, lerp2(q[e], q[e1], s), (1.0 - s) * ga + s * gb, out);
+            }
+        }
+    }
+}
+
+/// Exit edges from corner k: the opposite edge.
+const EXITS_CORNER: [[usize; 1]; 3] = [[1], [2], [0]];
+/// Exit edges from a point on edge k: the other two.
+const EXITS_EDGE: [[usize; 2]; 3] = [[1, 2], [2, 0], [0, 1]];
+/// The corner opposite edge k.
+const OPPOSITE: [[usize; 1]; 3] = [[2], [0], [1]];
+
+/// The face edge (by corner index) a move from `loc` to corner `c` runs along, if any.
+fn along_edge(loc: InFace, c: usize) -> Option<usize> {
+    match loc {
+        InFace::Corner(k) => {
+            if c == (k + 1) % 3 {
+                Some(k)
+            } else if c == (k + 2) % 3 {
+                Some((k + 2) % 3)
+            } else {
+                None
+            }
+        }
+        InFace::OnEdge(k, _) => (c == k || c == (k + 1) % 3).then_some(k),
+        InFace::Inside(_) => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes;
+
+    fn sphere(level: u32) -> TriMesh {
+        TriMesh::from_soup(&shapes::icosphere(level)).unwrap().0
+    }
+
+    /// Height with a small tilt so that no two vertices share a value.
+    fn height(m: &TriMesh) -> Vec<f64> {
+        m.positions()
+            .iter()
+            .map(|p| p[2] + 1e-3 * p[0] + 1e-4 * p[1])
+            .collect()
+    }
+
+    fn argmax(f: &[f64]) -> VertexId {
+        let mut best = 0;
+        for i in 0..f.len() {
+            if f[i] > f[best] {
+                best = i;
+            }
+        }
+        VertexId::new(best)
+    }
+
+    #[test]
+    fn gradient_of_linear_function_is_exact() {
+        let m = sphere(1);
+        let a = [0.3, -0.7, 0.2];
+        let f: Vec<f64> = m.positions().iter().map(|p| dot(*p, a)).collect();
+        for face in m.face_ids() {
+            let g = face_gradient(&m, &f, face).unwrap();
+            let n = m.face_normal(face);
+            // The gradient is the projection of `a` onto the face plane.
+            let proj = sub(a, scale(n, dot(a, n)));
+            assert!(norm(sub(g, proj)) < 1e-12, "{g:?} vs {proj:?}");
+        }
+        assert!(face_gradient(&m, &f[1..], FaceId(0)).is_none());
+        assert!(face_gradient(&m, &f, FaceId(u32::MAX - 1)).is_none());
+    }
+
+    #[test]
+    fn ascending_from_faces_reaches_the_top() {
+        let m = sphere(3);
+        let f = height(&m);
+        let top = argmax(&f);
+        let bottom = argmax(&f.iter().map(|x| -x).collect::<Vec<_>>());
+        for face in m.face_ids().step_by(37) {
+            let start = SurfacePoint::Face(face, [0.2, 0.3, 0.5]);
+            for (dir, end) in [(Direction::Ascend, top), (Direction::Descend, bottom)] {
+                let p = trace_flow(&m, &f, start, dir, &NoStop, &FlowOptions::default()).unwrap();
+                assert_eq!(p.end, FlowEnd::Critical(end));
+                assert_eq!(p.points.last(), Some(&SurfacePoint::Vertex(end)));
+                let vals: Vec<f64> = p
+                    .points
+                    .iter()
+                    .map(|q| dir.sign() * q.interpolate(&m, &f))
+                    .collect();
+                assert!(vals.windows(2).all(|w| w[1] > w[0]), "{vals:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn stops_at_stop_vertices_and_edges() {
+        let m = sphere(3);
+        let f = height(&m);
+        // Stop vertices: all vertices above z = 0.5.
+        let stop: VertexSet = m.vertices().filter(|&v| m.position(v)[2] > 0.5).collect();
+        // Stop edges: all edges crossing z = 0.
+        let edges: EdgeSet = m
+            .edges()
+            .filter(|&h| (m.position(m.from(h))[2] > 0.0) != (m.position(m.to(h))[2] > 0.0))
+            .map(|h| (m.from(h), m.to(h)))
+            .collect();
+        for face in m.face_ids().step_by(41) {
+            let start = SurfacePoint::Face(face, [0.4, 0.3, 0.3]);
+            let z0 = start.position(&m)[2];
+            let p = trace_flow(
+                &m,
+                &f,
+                start,
+                Direction::Ascend,
+                &stop,
+                &FlowOptions::default(),
+            )
+            .unwrap();
+            if z0 < 0.5 {
+                let FlowEnd::Stop(SurfacePoint::Vertex(v)) = p.end else {
+                    panic!("{:?}", p.end);
+                };
+                assert!(stop.contains(v));
+            }
+            if z0 < -0.05 {
+                let p = trace_flow(
+                    &m,
+                    &f,
+                    start,
+                    Direction::Ascend,
+                    &edges,
+                    &FlowOptions::default(),
+                )
+                .unwrap();
+                let FlowEnd::Stop(q) = p.end else {
+                    panic!("{:?}", p.end)
+                };
+                assert!(q.position(&m)[2].abs() < 0.2);
+                assert_eq!(p.points.last(), Some(&q));
+            }
+        }
+    }
+
+    #[test]
+    fn barriers_are_avoided() {
+        let m = sphere(3);
+        let f = height(&m);
+        let start = SurfacePoint::Face(FaceId(5), [0.2, 0.3, 0.5]);
+        let free = trace_flow(
+            &m,
+            &f,
+            start,
+            Direction::Ascend,
+            &NoStop,
+            &FlowOptions::default(),
+        )
+        .unwrap();
+        // Block every edge the free path crosses and every vertex it passes.
+        let mut opts = FlowOptions::default();
+        let n = free.points.len();
+        for q in &free.points[1..n - 1] {
+            match *q {
+                SurfacePoint::Vertex(v) => {
+                    opts.barrier_vertices.insert(v);
+                }
+                SurfacePoint::Edge(h, _) => {
+                    opts.barrier_edges.insert(m.from(h), m.to(h));
+                }
+                SurfacePoint::Face(..) => {}
+            }
+        }
+        assert!(opts.barrier_vertices.len() + opts.barrier_edges.len() > 3);
+        let p = trace_flow(&m, &f, start, Direction::Ascend, &NoStop, &opts).unwrap();
+        assert!(matches!(p.end, FlowEnd::Critical(_)));
+        let vals: Vec<f64> = p.points.iter().map(|q| q.interpolate(&m, &f)).collect();
+        assert!(vals.windows(2).all(|w| w[1] > w[0]));
+        for q in &p.points[1..] {
+            match *q {
+                SurfacePoint::Vertex(v) => assert!(!opts.barrier_vertices.contains(v)),
+                SurfacePoint::Edge(h, _) => assert!(!opts.barrier_edges.contains_halfedge(&m, h)),
+                SurfacePoint::Face(..) => {}
+            }
+        }
+        assert_ne!(p.points, free.points);
+    }
+
+    #[test]
+    fn steepest_neighbor_respects_wedges() {
+        let m = sphere(2);
+        let f = height(&m);
+        let v = VertexId(20);
+        let h = steepest_neighbor(&m, &f, v, Direction::Ascend, None).unwrap();
+        assert_eq!(m.from(h), v);
+        assert!(f[m.to(h).idx()] > f[v.idx()]);
+        let out: Vec<_> = m.outgoing(v).collect();
+        for &g in &out {
+            let w = m.to(g);
+            if f[w.idx()] > f[v.idx()] {
+                let s = (f[w.idx()] - f[v.idx()]) / m.edge_length(g);
+                let s0 = (f[m.to(h).idx()] - f[v.idx()]) / m.edge_length(h);
+                assert!(s <= s0);
+            }
+        }
+        // A one-edge wedge: that edge or nothing.
+        for &g in &out {
+            let r = steepest_neighbor(&m, &f, v, Direction::Descend, Some((g, g)));
+            assert_eq!(r.is_some(), f[m.to(g).idx()] < f[v.idx()]);
+        }
+        assert!(steepest_neighbor(&m, &f, VertexId(1 << 30), Direction::Ascend, None).is_none());
+        assert!(
+            steepest_neighbor(
+                &m,
+                &f,
+                v,
+                Direction::Ascend,
+                Some((HalfedgeId(0), HalfedgeId(0)))
+            )
+            .is_none()
+                || m.from(HalfedgeId(0)) == v
+        );
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let m = sphere(1);
+        let f = height(&m);
+        let o = FlowOptions::default();
+        let bad = SurfacePoint::Vertex(VertexId(9999));
+        assert!(matches!(
+            trace_flow(&m, &f, bad, Direction::Ascend, &NoStop, &o),
+            Err(TraceError::InvalidPoint { .. })
+        ));
+        let bad = SurfacePoint::Edge(HalfedgeId(0), f64::NAN);
+        assert!(trace_flow(&m, &f, bad, Direction::Ascend, &NoStop, &o).is_err());
+        let start = SurfacePoint::Vertex(VertexId(0));
+        assert!(matches!(
+            trace_flow(&m, &f[1..], start, Direction::Ascend, &NoStop, &o),
+            Err(TraceError::FunctionLength { .. })
+        ));
+        let mut g = f.clone();
+        g[3] = f64::NAN;
+        assert!(matches!(
+            trace_flow(&m, &g, start, Direction::Ascend, &NoStop, &o),
+            Err(TraceError::NonFinite(_))
+        ));
+    }
+}

@@ -1,0 +1,702 @@
+//! The chartification algorithm (paper §4), end to end.
+//!
+//! 1. **Coarse charts** (§4.1): two iso-contours per Reeb arc ([`crate::trace::contour`])
+//!    cut the surface into caps (one per extremum), cylinders (one per arc) and saddle
+//!    regions (one per saddle).
+//! 2. **Rhombus charts** (§4.2): around each saddle `s`, the two separatrices that go to the
+//!    side of `s` with a single contour `C1` meet it at `p1`, `p2`; stepping `r = d · mean edge
+//!    length` along `C1` either way gives `a, b` and `a', b'`, and the flow paths from these
+//!    four points into the saddle region end on the other contours at four more corners.
+//! 3. **T-junction removal** (§4.4): every rhombus corner is continued along the flow, away
+//!    from its saddle, until it reaches the contour of a cap. Caps that receive no path get
+//!    four (traced to the caps they flow to), caps with two get two more, and caps with an odd
+//!    count are paired through extra paths. Flow paths never cross or touch each other: each
+//!    is traced with all earlier ones as barriers.
+//! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
+//!    corner.
+//!
+//! The charts are the regions left by all curves; corners are the vertices where three or
+//! more curve edges meet, plus the cap centres.
+
+use std::collections::{HashMap, HashSet};
+
+use crate::mesh::surface_point::SurfacePoint;
+use crate::mesh::trimesh::{norm, sub};
+use crate::mesh::{FaceId, TriMesh, VertexId};
+use crate::pipeline::Topology;
+use crate::topology::CriticalKind;
+use crate::trace::contour::{Contour, ContourError, ContourOptions, contour_specs, embed_contours};
+use crate::trace::embed::EmbedOptions;
+use crate::trace::flow::{
+    Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_and_embed,
+    trace_flow,
+};
+
+use super::curves::{CurveKind, Curves};
+use super::regions::Regions;
+
+/// Name of the function attribute on the refined mesh.
+pub const F: &str = "f";
+
+/// Options of the chartification. Defaults: contours `a = 15`, `b = 85`, `n = 30`; `d = 3`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayoutOptions {
+    /// Contour placement.
+    pub contours: ContourOptions,
+    /// Rhombus size: `r = d · mean edge length` (paper's `d`).
+    pub d: f64,
+}
+
+impl Default for LayoutOptions {
+    fn default() -> Self {
+        Self {
+            contours: ContourOptions::default(),
+            d: 3.0,
+        }
+    }
+}
+
+/// Errors of the chartification.
+#[derive(Debug, thiserror::Error)]
+pub enum LayoutError {
+    /// Contours failed.
+    #[error("{0}")]
+    Contour(#[from] ContourError),
+    /// A flow path failed.
+    #[error("flow path: {0}")]
+    Trace(#[from] TraceError),
+    /// A saddle of multiplicity above 1.
+    #[error("saddle at vertex {vertex} has multiplicity {m}; only simple saddles are supported")]
+    MultiSaddle {
+        /// The saddle.
+        vertex: VertexId,
+        /// Its multiplicity.
+        m: u32,
+    },
+    /// The construction reached a state it cannot resolve (with what happened).
+    #[error("chartification failed: {0}")]
+    Failed(String),
+}
+
+/// A chart's kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ChartKind {
+    /// Four corners.
+    Quad,
+    /// Eight corners (a rhombus chart around a saddle).
+    Octagon,
+}
+
+/// One chart of the layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chart {
+    /// Its id (the `chart` value of its faces).
+    pub id: u32,
+    /// Quad or octagon.
+    pub kind: ChartKind,
+    /// Corners in boundary order (counter-clockwise seen from outside).
+    pub corners: Vec<VertexId>,
+    /// Its boundary loop (counter-clockwise), corners included.
+    pub boundary: Vec<VertexId>,
+    /// Its faces.
+    pub faces: Vec<FaceId>,
+}
+
+/// The layout: the refined mesh and its charts.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// The input mesh with all contours and flow paths embedded (attribute `f` holds the
+    /// function).
+    pub mesh: TriMesh,
+    /// The charts.
+    pub charts: Vec<Chart>,
+    /// Chart of every face.
+    pub chart_of_face: Vec<u32>,
+    /// Seconds for coarse charts + rhombi.
+    pub chart_seconds: f64,
+    /// Seconds for T-junction removal and cap splitting.
+    pub t_removal_seconds: f64,
+}
+
+struct Builder {
+    mesh: TriMesh,
+    curves: Curves,
+    /// Curve id of every contour.
+    contour_curve: Vec<u32>,
+    contours: Vec<Contour>,
+    saddles: Vec<VertexId>,
+    embed: EmbedOptions,
+}
+
+fn fail(s: impl Into<String>) -> LayoutError {
+    LayoutError::Failed(s.into())
+}
+
+impl Builder {
+    fn f(&self) -> &[f64] {
+        self.mesh.attribute(F).unwrap_or(&[])
+    }
+
+    fn contour_vertices(&self, c: usize) -> &[VertexId] {
+        &self.curves.chains[self.contour_curve[c] as usize].vertices
+    }
+
+    /// Stop set: the edges and vertices of the given contours.
+    fn contour_stops(&self, contours: &[usize]) -> Stops {
+        let mut s = Stops::default();
+        for &c in contours {
+            let vs = self.contour_vertices(c);
+            for i in 0..vs.len() {
+                s.edges.insert(vs[i], vs[(i + 1) % vs.len()]);
+                s.vertices.insert(vs[i]);
+            }
+        }
+        s
+    }
+
+    /// Barriers: every flow/spoke curve and every saddle, minus `allow` vertices.
+    fn barriers(&self, allow: &[VertexId]) -> FlowOptions {
+        let mut o = FlowOptions::default();
+        for ch in &self.curves.chains {
+            if ch.kind == CurveKind::Flow || ch.kind == CurveKind::Spoke {
+                for w in ch.vertices.windows(2) {
+                    o.barrier_edges.insert(w[0], w[1]);
+                }
+                for &v in &ch.vertices {
+                    o.barrier_vertices.insert(v);
+                }
+            }
+        }
+        for &s in &self.saddles {
+            o.barrier_vertices.insert(s);
+        }
+        for &v in allow {
+            o.barrier_vertices.remove(v);
+        }
+        o
+    }
+
+    /// Traces from `start` and embeds the path as a flow curve; returns its chain.
+    fn flow(
+        &mut self,
+        start: VertexId,
+        dir: Direction,
+        stops: &Stops,
+        opts: &FlowOptions,
+        kind: CurveKind,
+    ) -> Result<Vec<VertexId>, LayoutError> {
+        let (chain, _end) = trace_and_embed(
+            &mut self.mesh,
+            F,
+            SurfacePoint::Vertex(start),
+            dir,
+            stops,
+            opts,
+            &self.embed,
+        )?;
+        self.curves.sync(&self.mesh);
+        if chain.len() < 2 {
+            return Err(fail(format!("flow path from vertex {start} is empty")));
+        }
+        self.curves.add(chain.clone(), false, kind);
+        Ok(chain)
+    }
+
+    /// Cumulative arc length around a closed chain.
+    fn arclength(&self, vs: &[VertexId]) -> Vec<f64> {
+        let mut s = vec![0.0; vs.len() + 1];
+        for i in 0..vs.len() {
+            let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
+            s[i + 1] = s[i] + norm(sub(self.mesh.position(b), self.mesh.position(a)));
+        }
+        s
+    }
+
+    /// A vertex on contour `c` at arc length `t` (mod length): the nearest chain vertex if it
+    /// is close (within a quarter of the edge), else a new vertex splitting the contour edge.
+    fn point_on_contour(&mut self, c: usize, t: f64) -> Result<VertexId, LayoutError> {
+        let vs = self.contour_vertices(c).to_vec();
+        let s = self.arclength(&vs);
+        let len = s[vs.len()];
+        let t = t.rem_euclid(len.max(f64::MIN_POSITIVE));
+        let i = s
+            .partition_point(|&x| x <= t)
+            .saturating_sub(1)
+            .min(vs.len() - 1);
+        let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
+        let el = s[i + 1] - s[i];
+        let u = if el > 0.0 { (t - s[i]) / el } else { 0.0 };
+        if u < 0.25 {
+            return Ok(a);
+        }
+        if u > 0.75 {
+            return Ok(b);
+        }
+        let h = self
+            .mesh
+            .find_halfedge(a, b)
+            .ok_or_else(|| fail("contour edge vanished"))?;
+        let m = self
+            .mesh
+            .split_edge(h, u)
+            .map_err(|e| fail(e.to_string()))?;
+        self.curves.sync(&self.mesh);
+        Ok(m)
+    }
+
+    /// Arc-length position of vertex `v` on contour `c`.
+    fn position_on_contour(&self, c: usize, v: VertexId) -> Option<f64> {
+        let vs = self.contour_vertices(c);
+        let s = self.arclength(vs);
+        vs.iter().position(|&x| x == v).map(|i| s[i])
+    }
+}
+
+/// Regions of the coarse chartification and their roles.
+struct Coarse {
+    /// Node index → its region (cap or saddle region).
+    node_region: Vec<u32>,
+    /// Contours bounding each node's region (contour indices).
+    node_contours: Vec<Vec<usize>>,
+}
+
+/// Builds the layout of `mesh` for the function and Reeb graph in `topo`.
+pub fn build_layout(
+    mesh: &TriMesh,
+    topo: &Topology,
+    opts: &LayoutOptions,
+) -> Result<Layout, LayoutError> {
+    let t0 = std::time::Instant::now();
+    for n in &topo.reeb.nodes {
+        if n.kind == CriticalKind::Saddle && n.multiplicity > 1 {
+            return Err(LayoutError::MultiSaddle {
+                vertex: n.vertex,
+                m: n.multiplicity,
+            });
+        }
+    }
+    let mut m = mesh.clone();
+    m.set_attribute(F, topo.function.values.clone())
+        .ok_or_else(|| fail("function length"))?;
+    let specs = contour_specs(mesh, &topo.function, &topo.reeb, &opts.contours)?;
+    let contours = embed_contours(&mut m, F, &specs, &opts.contours)?;
+    let mut curves = Curves::new(&m);
+    let contour_curve: Vec<u32> = contours
+        .iter()
+        .enumerate()
+        .map(|(i, c)| curves.add(c.vertices.clone(), true, CurveKind::Contour(i as u32)))
+        .collect();
+    let saddles: Vec<VertexId> = topo
+        .reeb
+        .nodes
+        .iter()
+        .filter(|n| n.kind == CriticalKind::Saddle)
+        .map(|n| n.vertex)
+        .collect();
+    let mut b = Builder {
+        mesh: m,
+        curves,
+        contour_curve,
+        contours,
+        saddles,
+        embed: EmbedOptions::default(),
+    };
+    let mean_edge = mesh.mean_edge_length();
+
+    // Contours bounding each node's region.
+    let reeb = &topo.reeb;
+    let mut node_contours: Vec<Vec<usize>> = vec![Vec::new(); reeb.nodes.len()];
+    for (ci, c) in b.contours.iter().enumerate() {
+        let arc = reeb.arcs[c.arc as usize];
+        if c.which == 0 {
+            node_contours[arc.lower as usize].push(ci);
+        } else {
+            node_contours[arc.upper as usize].push(ci);
+        }
+    }
+    let regions = Regions::compute(&b.mesh, &b.curves);
+    let node_region: Vec<u32> = reeb
+        .nodes
+        .iter()
+        .map(|n| {
+            let h = b.mesh.vertex_halfedge(n.vertex);
+            regions.of_face[b.mesh.face(h).idx()]
+        })
+        .collect();
+    let coarse = Coarse {
+        node_region,
+        node_contours,
+    };
+    let _ = &coarse.node_region;
+
+    // ---- Rhombus charts ----
+    // Rhombus corners and the direction to continue each away from its saddle.
+    let mut continuations: Vec<(VertexId, Direction, usize)> = Vec::new();
+    for (ni, node) in reeb.nodes.iter().enumerate() {
+        if node.kind != CriticalKind::Saddle {
+            continue;
+        }
+        let s = node.vertex;
+        let lower: Vec<usize> = coarse.node_contours[ni]
+            .iter()
+            .copied()
+            .filter(|&c| b.contours[c].which == 1)
+            .collect();
+        let upper: Vec<usize> = coarse.node_contours[ni]
+            .iter()
+            .copied()
+            .filter(|&c| b.contours[c].which == 0)
+            .collect();
+        let (c1, others, to_single) = match (lower.len(), upper.len()) {
+            (1, 2) => (lower[0], upper.clone(), Direction::Descend),
+            (2, 1) => (upper[0], lower.clone(), Direction::Ascend),
+            (l, u) => {
+                return Err(fail(format!(
+                    "saddle at vertex {s} has {l} lower and {u} upper contours"
+                )));
+            }
+        };
+        // Separatrices to C1: from the steepest edge of each wedge on C1's side.
+        let f = b.f().to_vec();
+        let ring: Vec<_> = b.mesh.outgoing(s).collect();
+        let on_side = |h: crate::mesh::HalfedgeId| {
+            let w = f[b.mesh.to(h).idx()];
+            if to_single == Direction::Descend {
+                w < f[s.idx()]
+            } else {
+                w > f[s.idx()]
+            }
+        };
+        let mut wedges: Vec<(usize, usize)> = Vec::new();
+        let k = ring.len();
+        let startw = (0..k).find(|&i| on_side(ring[i]) && !on_side(ring[(i + k - 1) % k]));
+        let Some(startw) = startw else {
+            return Err(fail(format!("saddle at vertex {s} has no wedges")));
+        };
+        let mut i = 0;
+        while i < k {
+            let j0 = (startw + i) % k;
+            if on_side(ring[j0]) {
+                let mut len = 1;
+                while len < k && on_side(ring[(j0 + len) % k]) {
+                    len += 1;
+                }
+                wedges.push((j0, (j0 + len - 1) % k));
+                i += len;
+            } else {
+                i += 1;
+            }
+        }
+        if wedges.len() != 2 {
+            return Err(fail(format!(
+                "saddle at vertex {s} has {} wedges toward its single contour",
+                wedges.len()
+            )));
+        }
+        let stops1 = b.contour_stops(&[c1]);
+        let mut ps: Vec<f64> = Vec::new();
+        for &(w0, w1) in &wedges {
+            let h = steepest_neighbor(&b.mesh, &f, s, to_single, Some((ring[w0], ring[w1])))
+                .ok_or_else(|| fail(format!("no steepest edge at saddle {s}")))?;
+            let u = b.mesh.to(h);
+            let path = trace_flow(
+                &b.mesh,
+                &f,
+                SurfacePoint::Vertex(u),
+                to_single,
+                &stops1,
+                &FlowOptions::default(),
+            )?;
+            let end = match path.end {
+                FlowEnd::Stop(p) => p,
+                FlowEnd::Critical(v) => {
+                    return Err(fail(format!(
+                        "separatrix of saddle {s} reached critical vertex {v} before its contour"
+                    )));
+                }
+            };
+            // Arc-length position of the end point on C1.
+            let pos = match end {
+                SurfacePoint::Vertex(v) => b.position_on_contour(c1, v),
+                SurfacePoint::Edge(h, t) => {
+                    let (x, y) = (b.mesh.from(h), b.mesh.to(h));
+                    match (b.position_on_contour(c1, x), b.position_on_contour(c1, y)) {
+                        (Some(px), Some(py)) => {
+                            let vs = b.contour_vertices(c1);
+                            let len = b.arclength(vs)[vs.len()];
+                            let d = (py - px).rem_euclid(len);
+                            if d < len / 2.0 {
+                                Some(px + t * d)
+                            } else {
+                                Some(py + (1.0 - t) * (len - d))
+                            }
+                        }
+                        _ => None,
+                    }
+                }
+                SurfacePoint::Face(..) => None,
+            }
+            .ok_or_else(|| fail(format!("separatrix of saddle {s} missed its contour")))?;
+            ps.push(pos);
+        }
+        let vs = b.contour_vertices(c1).to_vec();
+        let len = b.arclength(&vs)[vs.len()];
+        let (p1, p2) = (ps[0].rem_euclid(len), ps[1].rem_euclid(len));
+        let gap = (p2 - p1).rem_euclid(len);
+        let gap = gap.min(len - gap);
+        if gap < 1e-12 * len {
+            return Err(fail(format!(
+                "both separatrices of saddle {s} meet one point"
+            )));
+        }
+        let r = (opts.d * mean_edge).min(0.3 * gap);
+        // Corner points in cyclic order a, (p1), b, a', (p2), b'.
+        let targets = [p1 - r, p1 + r, p2 - r, p2 + r];
+        let mut corners = Vec::with_capacity(4);
+        for t in targets {
+            corners.push(b.point_on_contour(c1, t)?);
+        }
+        let uniq: HashSet<u32> = corners.iter().map(|v| v.0).collect();
+        if uniq.len() != 4 {
+            return Err(fail(format!(
+                "rhombus of saddle {s}: contour too short for four corners"
+            )));
+        }
+        // Four sides into the saddle region, ending on the other contours.
+        let stops = b.contour_stops(&others);
+        let into = to_single.reverse();
+        let mut ends = Vec::with_capacity(4);
+        for &x in &corners {
+            let o = b.barriers(&[x]);
+            let chain = b.flow(x, into, &stops, &o, CurveKind::Flow)?;
+            let q = *chain.last().unwrap_or(&x);
+            ends.push(q);
+        }
+        for &x in &corners {
+            continuations.push((x, to_single, ni));
+        }
+        for &q in &ends {
+            continuations.push((q, into, ni));
+        }
+    }
+    let chart_seconds = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+
+    // ---- T-junction removal: continue every rhombus corner to a cap ----
+    let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
+        .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
+        .collect();
+    let cap_contour: HashMap<usize, usize> = cap_nodes
+        .iter()
+        .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
+        .collect();
+    let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
+    // Points on each cap contour.
+    let mut cap_points: HashMap<usize, Vec<VertexId>> = HashMap::new();
+    let record_end = |b: &Builder, v: VertexId, cap_points: &mut HashMap<usize, Vec<VertexId>>| {
+        for (&node, &c) in &cap_contour {
+            if b.contour_vertices(c).contains(&v) {
+                cap_points.entry(node).or_default().push(v);
+                return true;
+            }
+        }
+        false
+    };
+    for &(x, dir, _) in &continuations {
+        // A corner already on a cap contour needs no continuation.
+        if record_end(&b, x, &mut cap_points) {
+            continue;
+        }
+        let stops = b.contour_stops(&all_cap_contours);
+        let o = b.barriers(&[x]);
+        let chain = b.flow(x, dir, &stops, &o, CurveKind::Flow)?;
+        let end = *chain.last().unwrap_or(&x);
+        if !record_end(&b, end, &mut cap_points) {
+            return Err(fail(format!(
+                "flow path from rhombus corner {x} ended at vertex {end}, not on a cap"
+            )));
+        }
+    }
+
+    // Caps with 0 or 2 points get 4; odd caps are paired by extra paths.
+    let dir_out = |node: usize| {
+        if reeb.nodes[node].kind == CriticalKind::Minimum {
+            Direction::Ascend
+        } else {
+            Direction::Descend
+        }
+    };
+    // Adds `count` points on the cap's contour in the largest gaps and traces them out.
+    let add_points = |b: &mut Builder,
+                      node: usize,
+                      count: usize,
+                      cap_points: &mut HashMap<usize, Vec<VertexId>>|
+     -> Result<(), LayoutError> {
+        let c = cap_contour[&node];
+        for _ in 0..count {
+            let vs = b.contour_vertices(c).to_vec();
+            let s = b.arclength(&vs);
+            let len = s[vs.len()];
+            let mut pos: Vec<f64> = cap_points
+                .get(&node)
+                .map(|p| {
+                    p.iter()
+                        .filter_map(|&v| b.position_on_contour(c, v))
+                        .collect()
+                })
+                .unwrap_or_default();
+            pos.sort_by(f64::total_cmp);
+            let t = if pos.is_empty() {
+                0.0
+            } else {
+                let mut best = (0.0, 0.0);
+                for i in 0..pos.len() {
+                    let next = if i + 1 < pos.len() {
+                        pos[i + 1]
+                    } else {
+                        pos[0] + len
+                    };
+                    let g = next - pos[i];
+                    if g > best.0 {
+                        best = (g, pos[i] + g / 2.0);
+                    }
+                }
+                best.1
+            };
+            let x = b.point_on_contour(c, t)?;
+            cap_points.entry(node).or_default().push(x);
+            let stops = b.contour_stops(&all_cap_contours);
+            let o = b.barriers(&[x]);
+            let chain = b.flow(x, dir_out(node), &stops, &o, CurveKind::Flow)?;
+            let end = *chain.last().unwrap_or(&x);
+            let mut found = false;
+            for (&n2, &c2) in &cap_contour {
+                if n2 != node && b.contour_vertices(c2).contains(&end) {
+                    cap_points.entry(n2).or_default().push(end);
+                    found = true;
+                    break;
+                }
+            }
+            if !found {
+                return Err(fail(format!(
+                    "extra flow path from cap vertex {x} ended at {end}, not on another cap"
+                )));
+            }
+        }
+        Ok(())
+    };
+    for &node in &cap_nodes {
+        let k = cap_points.get(&node).map_or(0, |p| p.len());
+        if k == 0 {
+            // Four evenly spread: add one, then three in the largest gaps.
+            add_points(&mut b, node, 4, &mut cap_points)?;
+        } else if k == 2 {
+            add_points(&mut b, node, 2, &mut cap_points)?;
+        }
+    }
+    for _ in 0..4 * cap_nodes.len() + 4 {
+        let odd: Vec<usize> = cap_nodes
+            .iter()
+            .copied()
+            .filter(|n| cap_points.get(n).map_or(0, |p| p.len()) % 2 == 1)
+            .collect();
+        let Some(&node) = odd.first() else { break };
+        add_points(&mut b, node, 1, &mut cap_points)?;
+    }
+    for &node in &cap_nodes {
+        let k = cap_points.get(&node).map_or(0, |p| p.len());
+        if k % 2 == 1 || k < 4 {
+            return Err(fail(format!(
+                "cap of vertex {} has {k} boundary corners (needs an even number >= 4)",
+                reeb.nodes[node].vertex
+            )));
+        }
+    }
+
+    // ---- Caps into quads: spokes from every other boundary corner to the extremum ----
+    for &node in &cap_nodes {
+        let c = cap_contour[&node];
+        let center = reeb.nodes[node].vertex;
+        let mut pts: Vec<(f64, VertexId)> = cap_points[&node]
+            .iter()
+            .filter_map(|&v| b.position_on_contour(c, v).map(|p| (p, v)))
+            .collect();
+        pts.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let dir = dir_out(node).reverse();
+        let mut stops = Stops::default();
+        stops.vertices.insert(center);
+        for (i, &(_, v)) in pts.iter().enumerate() {
+            if i % 2 == 0 {
+                let o = b.barriers(&[v, center]);
+                b.flow(v, dir, &stops, &o, CurveKind::Spoke)?;
+            }
+        }
+    }
+    let t_removal_seconds = t1.elapsed().as_secs_f64();
+
+    // ---- Charts ----
+    let centers: HashSet<u32> = cap_nodes.iter().map(|&n| reeb.nodes[n].vertex.0).collect();
+    let layout = extract_charts(
+        b.mesh,
+        &b.curves,
+        &centers,
+        chart_seconds,
+        t_removal_seconds,
+    )?;
+    Ok(layout)
+}
+
+/// Splits the refined mesh into charts along the curves and finds their corners.
+fn extract_charts(
+    mesh: TriMesh,
+    curves: &Curves,
+    centers: &HashSet<u32>,
+    chart_seconds: f64,
+    t_removal_seconds: f64,
+) -> Result<Layout, LayoutError> {
+    let regions = Regions::compute(&mesh, curves);
+    // Cut-degree of every vertex.
+    let mut degree: HashMap<u32, u32> = HashMap::new();
+    for &(a, b) in curves.edges.keys() {
+        *degree.entry(a).or_default() += 1;
+        *degree.entry(b).or_default() += 1;
+    }
+    let is_node =
+        |v: VertexId| degree.get(&v.0).copied().unwrap_or(0) >= 3 || centers.contains(&v.0);
+    let mut charts = Vec::with_capacity(regions.len());
+    for r in 0..regions.len() as u32 {
+        let loops = regions
+            .boundary_loops(&mesh, r)
+            .ok_or_else(|| fail(format!("chart {r} has a pinched boundary")))?;
+        if loops.len() != 1 {
+            return Err(fail(format!(
+                "chart {r} has {} boundary loops (not a disk)",
+                loops.len()
+            )));
+        }
+        let boundary = loops.into_iter().next().unwrap_or_default();
+        let corners: Vec<VertexId> = boundary.iter().copied().filter(|&v| is_node(v)).collect();
+        let kind = match corners.len() {
+            4 => ChartKind::Quad,
+            8 => ChartKind::Octagon,
+            n => {
+                return Err(fail(format!("chart {r} has {n} corners")));
+            }
+        };
+        charts.push(Chart {
+            id: r,
+            kind,
+            corners,
+            boundary,
+            faces: regions.faces[r as usize].clone(),
+        });
+    }
+    Ok(Layout {
+        mesh,
+        charts,
+        chart_of_face: regions.of_face,
+        chart_seconds,
+        t_removal_seconds,
+    })
+}
