@@ -49,22 +49,10 @@ enum Command {
     /// Writes DIR/field.ply (vertex properties `f` and `arc`: the Reeb arc of each vertex,
     /// or -1-node for critical vertices) and DIR/reeb.json.
     Field {
-        /// Mesh file or builtin:NAME.
-        mesh: String,
+        #[command(flatten)]
+        run: RunArgs,
         #[command(flatten)]
         field: FieldArgs,
-        /// Output directory (created if missing).
-        #[arg(short, long, value_name = "DIR")]
-        output: PathBuf,
-        /// Overwrite results already in the output directory.
-        #[arg(long)]
-        force: bool,
-        /// Keep only the largest connected component of the input.
-        #[arg(long)]
-        largest_component: bool,
-        /// Print the summary as JSON.
-        #[arg(long)]
-        json: bool,
     },
     /// Build the layout of 4- and 8-sided charts (coarse Reeb charts, rhombus charts around
     /// saddles, T-junction removal).
@@ -73,25 +61,32 @@ enum Command {
     /// the first vertices are the input's, in order) and DIR/layout.json (critical points,
     /// Reeb graph, charts with their corners, timings).
     Chart {
-        /// Mesh file or builtin:NAME.
-        mesh: String,
+        #[command(flatten)]
+        run: RunArgs,
         #[command(flatten)]
         field: FieldArgs,
         #[command(flatten)]
         layout: LayoutArgs,
-        /// Output directory (created if missing).
-        #[arg(short, long, value_name = "DIR")]
-        output: PathBuf,
-        /// Overwrite results already in the output directory.
-        #[arg(long)]
-        force: bool,
-        /// Keep only the largest connected component of the input.
-        #[arg(long)]
-        largest_component: bool,
-        /// Print the summary as JSON.
-        #[arg(long)]
-        json: bool,
     },
+}
+
+/// Input and output of the commands that run the pipeline.
+#[derive(Args, Clone, Debug)]
+struct RunArgs {
+    /// Mesh file or builtin:NAME.
+    mesh: String,
+    /// Output directory (created if missing).
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+    /// Overwrite results already in the output directory.
+    #[arg(long)]
+    force: bool,
+    /// Keep only the largest connected component of the input.
+    #[arg(long)]
+    largest_component: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -261,14 +256,14 @@ fn info(mesh: &str, json: bool) -> Result<ExitCode, Error> {
     })
 }
 
-fn field(
-    mesh: &str,
-    args: &FieldArgs,
-    out: &std::path::Path,
-    force: bool,
-    largest: bool,
-    json: bool,
-) -> Result<ExitCode, Error> {
+fn field(run: &RunArgs, args: &FieldArgs) -> Result<ExitCode, Error> {
+    let (mesh, out, force, largest, json) = (
+        run.mesh.as_str(),
+        run.output.as_path(),
+        run.force,
+        run.largest_component,
+        run.json,
+    );
     let cfg = field_config(args)?;
     let input = pipeline::load(mesh, largest)?;
     let topo = pipeline::topology(&input.mesh, &cfg)?;
@@ -346,16 +341,14 @@ fn layout_options(a: &LayoutArgs) -> Result<topchart::chart::LayoutOptions, Erro
     Ok(o)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn chart(
-    mesh: &str,
-    fargs: &FieldArgs,
-    largs: &LayoutArgs,
-    out: &std::path::Path,
-    force: bool,
-    largest: bool,
-    json: bool,
-) -> Result<ExitCode, Error> {
+fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCode, Error> {
+    let (mesh, out, force, largest, json) = (
+        run.mesh.as_str(),
+        run.output.as_path(),
+        run.force,
+        run.largest_component,
+        run.json,
+    );
     let t0 = std::time::Instant::now();
     let cfg = field_config(fargs)?;
     let lopts = layout_options(largs)?;
@@ -419,23 +412,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Info { mesh, json } => info(mesh, *json),
-        Command::Field {
-            mesh,
-            field: f,
-            output,
-            force,
-            largest_component,
-            json,
-        } => field(mesh, f, output, *force, *largest_component, *json),
+        Command::Field { run, field: f } => field(run, f),
         Command::Chart {
-            mesh,
+            run,
             field: f,
             layout,
-            output,
-            force,
-            largest_component,
-            json,
-        } => chart(mesh, f, layout, output, *force, *largest_component, *json),
+        } => chart(run, f, layout),
     };
     match result {
         Ok(code) => code,

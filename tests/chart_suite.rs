@@ -89,3 +89,125 @@ fn layouts_on_good_meshes_probe() {
     }
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+mod layout_check;
+
+/// Runs the chart pipeline on a shared mesh into a temp dir and checks the written files.
+fn chart_and_check(
+    file: &str,
+    cfg: &FieldConfig,
+    opts: &topchart::chart::LayoutOptions,
+    tag: &str,
+) -> Result<layout_check::LayoutReport, String> {
+    let m = mesh(file);
+    let t = topology(&m, cfg).map_err(|e| e.to_string())?;
+    let l = topchart::chart::build_layout(&m, &t, opts).map_err(|e| e.to_string())?;
+    let dir = tempdir(&format!("chart-{file}-{tag}"));
+    let params = topchart::pipeline::LayoutParameters {
+        field: t.field.name.clone(),
+        laplacian: "clamped".into(),
+        a: opts.contours.a,
+        b: opts.contours.b,
+        bins: opts.contours.bins,
+        d: opts.d,
+        persistence: 0.0,
+    };
+    topchart::pipeline::write_layout_outputs(&dir, &m, &t, &l, &params, 0.0)
+        .map_err(|e| e.to_string())?;
+    layout_check::check_layout(&dir, Some(&meshes_dir().join(file)))
+}
+
+#[test]
+#[ignore = "chartification in progress (issue 4): run with --ignored"]
+fn checked_layouts_probe() {
+    let mut bad = Vec::new();
+    for g in GOOD {
+        match chart_and_check(
+            g.file,
+            &FieldConfig::default(),
+            &Default::default(),
+            "default",
+        ) {
+            Ok(r) => println!(
+                "{}: ok {} charts, {} octagons, min angle {:.2}",
+                g.file, r.charts, r.octagons, r.min_angle_deg
+            ),
+            Err(e) => {
+                println!("{}: {e}", g.file);
+                bad.push(g.file);
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
+}
+
+/// The configurations the chartification must handle on every good mesh.
+fn configs(m: &TriMesh) -> Vec<(String, FieldConfig, topchart::chart::LayoutOptions)> {
+    use topchart::field::{Anchor, FieldKind, FieldOptions};
+    let mut out = vec![(
+        "default".to_string(),
+        FieldConfig::default(),
+        Default::default(),
+    )];
+    for k in 3..=8 {
+        let s =
+            topchart::field::geodesic::farthest_point_sampling(m, k, topchart::mesh::VertexId(0));
+        let maxima = s
+            .iter()
+            .step_by(2)
+            .map(|v| Anchor::Vertex(v.idx()))
+            .collect();
+        let minima = s
+            .iter()
+            .skip(1)
+            .step_by(2)
+            .map(|v| Anchor::Vertex(v.idx()))
+            .collect();
+        let cfg = FieldConfig {
+            field: FieldOptions {
+                maxima,
+                minima,
+                ..Default::default()
+            },
+            persistence: None,
+        };
+        out.push((format!("fps{k}"), cfg, Default::default()));
+    }
+    for kind in [FieldKind::Height([0.0, 0.0, 1.0]), FieldKind::Eigen(2)] {
+        let cfg = FieldConfig {
+            field: FieldOptions {
+                kind: kind.clone(),
+                ..Default::default()
+            },
+            persistence: None,
+        };
+        out.push((kind.name(), cfg, Default::default()));
+    }
+    for d in [1.0, 10.0] {
+        let o = topchart::chart::LayoutOptions {
+            d,
+            ..Default::default()
+        };
+        out.push((format!("d{d}"), FieldConfig::default(), o));
+    }
+    out
+}
+
+#[test]
+#[ignore = "chartification in progress (issue 4): run with --ignored"]
+fn checked_layouts_all_configs_probe() {
+    let mut bad = Vec::new();
+    let mut n = 0;
+    for g in GOOD {
+        let m = mesh(g.file);
+        for (tag, cfg, o) in configs(&m) {
+            n += 1;
+            if let Err(e) = chart_and_check(g.file, &cfg, &o, &tag) {
+                println!("{} {tag}: {e}", g.file);
+                bad.push(format!("{} {tag}", g.file));
+            }
+        }
+    }
+    println!("{} of {n} failed", bad.len());
+    assert!(bad.is_empty(), "{bad:?}");
+}

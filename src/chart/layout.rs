@@ -400,15 +400,21 @@ pub fn build_layout(
             let h = steepest_neighbor(&b.mesh, &f, s, to_single, Some((ring[w0], ring[w1])))
                 .ok_or_else(|| fail(format!("no steepest edge at saddle {s}")))?;
             let u = b.mesh.to(h);
-            let path = trace_flow(
-                &b.mesh,
-                &f,
-                SurfacePoint::Vertex(u),
-                to_single,
-                &stops1,
-                &FlowOptions::default(),
-            )?;
-            let end = match path.end {
+            let end = if stops1.vertices.contains(u) {
+                // The saddle touches its contour: the separatrix ends after one edge.
+                FlowEnd::Stop(SurfacePoint::Vertex(u))
+            } else {
+                trace_flow(
+                    &b.mesh,
+                    &f,
+                    SurfacePoint::Vertex(u),
+                    to_single,
+                    &stops1,
+                    &FlowOptions::default(),
+                )?
+                .end
+            };
+            let end = match end {
                 FlowEnd::Stop(p) => p,
                 FlowEnd::Critical(v) => {
                     return Err(fail(format!(
@@ -606,6 +612,16 @@ pub fn build_layout(
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
+        let uniq: HashSet<u32> = cap_points
+            .get(&node)
+            .map(|p| p.iter().map(|v| v.0).collect())
+            .unwrap_or_default();
+        if uniq.len() != k {
+            return Err(fail(format!(
+                "two flow paths end at the same point of the cap of vertex {}",
+                reeb.nodes[node].vertex
+            )));
+        }
         if k % 2 == 1 || k < 4 {
             return Err(fail(format!(
                 "cap of vertex {} has {k} boundary corners (needs an even number >= 4)",
@@ -681,7 +697,13 @@ fn extract_charts(
             4 => ChartKind::Quad,
             8 => ChartKind::Octagon,
             n => {
-                return Err(fail(format!("chart {r} has {n} corners")));
+                let saddle = boundary.is_empty();
+                let _ = saddle;
+                return Err(fail(format!(
+                    "chart {r} has {n} corners ({} faces, {} boundary vertices)",
+                    regions.faces[r as usize].len(),
+                    boundary.len()
+                )));
             }
         };
         charts.push(Chart {

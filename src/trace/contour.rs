@@ -149,7 +149,7 @@ pub fn arc_levels(
         let mut ia = bin_of(opts.a).clamp(1, bins - 2);
         let mut ib = bin_of(opts.b).clamp(2, bins - 1);
         if ib <= ia {
-            if ia + 1 <= bins - 1 {
+            if ia < bins - 1 {
                 ib = ia + 1;
             } else {
                 ia = ib - 1;
@@ -202,7 +202,7 @@ pub fn contour_specs(
             which: p.2 as u8,
         });
     }
-    specs.sort_by(|a, b| (a.arc, a.which).cmp(&(b.arc, b.which)));
+    specs.sort_by_key(|s| (s.arc, s.which));
     Ok(specs)
 }
 

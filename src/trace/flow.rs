@@ -560,6 +560,12 @@ pub fn trace_flow(
                     end: FlowEnd::Critical(v),
                 });
             }
+            if std::env::var("TRACE_DEBUG").is_ok() {
+                for q in &points {
+                    let x = q.position(mesh);
+                    eprintln!("P {} {} {} {:?}", x[0], x[1], ctx.g_at(*q), q);
+                }
+            }
             return Err(TraceError::Blocked {
                 at: cur,
                 steps: step,

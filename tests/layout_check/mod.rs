@@ -12,7 +12,7 @@
 //!    `version == 1`; `input.{vertices, faces, euler_characteristic, genus}` are integers
 //!    (`vertices`, `faces`, `genus` non-negative); `parameters` is an object; every critical
 //!    point has an integer `vertex < input.vertices`, `kind` in `maximum|minimum|saddle`, an
-//!    integer `multiplicity >= 1` and a finite `value`; `reeb_graph.nodes` is an array and every
+//!    integer `multiplicity` (>= 1 for saddles) and a finite `value`; `reeb_graph.nodes` is an array and every
 //!    arc's `lower`/`upper` index into it; `timings_s.{field, reeb, chart, t_removal, total}`
 //!    are finite and `>= 0`; every chart has an integer `id`, `kind` in `quad|octagon` and
 //!    `corners` an array of integers.
@@ -287,8 +287,11 @@ fn parse_layout(text: &str) -> Result<Layout, String> {
             field(c, "multiplicity", &ctx)?,
             &format!("{ctx}.multiplicity"),
         )?;
-        if multiplicity == 0 {
-            return Err(format!("invariant 1: layout.json: {ctx}.multiplicity is 0"));
+        // Saddles have multiplicity >= 1; extrema carry 0.
+        if kind == "saddle" && multiplicity == 0 {
+            return Err(format!(
+                "invariant 1: layout.json: {ctx} is a saddle of multiplicity 0"
+            ));
         }
         num(field(c, "value", &ctx)?, &format!("{ctx}.value"))?;
         critical.push(Critical {
