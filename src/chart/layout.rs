@@ -171,6 +171,14 @@ impl Builder {
         for &s in &self.saddles {
             o.barrier_vertices.insert(s);
         }
+        for ch in &self.curves.chains {
+            if let CurveKind::Contour(_) = ch.kind {
+                let n = ch.vertices.len();
+                for i in 0..n {
+                    o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                }
+            }
+        }
         for &v in allow {
             o.barrier_vertices.remove(v);
         }
@@ -243,6 +251,30 @@ impl Builder {
             .map_err(|e| fail(e.to_string()))?;
         self.curves.sync(&self.mesh);
         Ok(m)
+    }
+
+    /// The surface point on contour `c` at arc length `t`, without inserting it.
+    fn contour_point(&self, c: usize, t: f64) -> Option<SurfacePoint> {
+        let vs = self.contour_vertices(c);
+        let s = self.arclength(vs);
+        let len = s[vs.len()];
+        let t = t.rem_euclid(len.max(f64::MIN_POSITIVE));
+        let i = s
+            .partition_point(|&x| x <= t)
+            .saturating_sub(1)
+            .min(vs.len() - 1);
+        let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
+        let el = s[i + 1] - s[i];
+        let u = if el > 0.0 { (t - s[i]) / el } else { 0.0 };
+        if u < 0.25 {
+            return Some(SurfacePoint::Vertex(a));
+        }
+        if u > 0.75 {
+            return Some(SurfacePoint::Vertex(b));
+        }
+        self.mesh
+            .find_halfedge(a, b)
+            .map(|h| SurfacePoint::Edge(h, u))
     }
 
     /// Arc-length position of vertex `v` on contour `c`.
@@ -475,7 +507,9 @@ pub fn build_layout(
         let mut ends = Vec::with_capacity(4);
         for &x in &corners {
             let o = b.barriers(&[x]);
-            let chain = b.flow(x, into, &stops, &o, CurveKind::Flow)?;
+            let chain = b
+                .flow(x, into, &stops, &o, CurveKind::Flow)
+                .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
             let q = *chain.last().unwrap_or(&x);
             ends.push(q);
         }
@@ -516,7 +550,9 @@ pub fn build_layout(
         }
         let stops = b.contour_stops(&all_cap_contours);
         let o = b.barriers(&[x]);
-        let chain = b.flow(x, dir, &stops, &o, CurveKind::Flow)?;
+        let chain = b
+            .flow(x, dir, &stops, &o, CurveKind::Flow)
+            .map_err(|e| fail(format!("continuation from rhombus corner {x}: {e}")))?;
         let end = *chain.last().unwrap_or(&x);
         if !record_end(&b, end, &mut cap_points) {
             return Err(fail(format!(
@@ -534,9 +570,25 @@ pub fn build_layout(
         }
     };
     // Adds `count` points on the cap's contour in the largest gaps and traces them out.
+    // The cap whose contour holds the end of a (dry-run) path.
+    let cap_of_point = |b: &Builder, p: SurfacePoint| -> Option<usize> {
+        let vs: Vec<VertexId> = match p {
+            SurfacePoint::Vertex(v) => vec![v],
+            SurfacePoint::Edge(h, _) => vec![b.mesh.from(h), b.mesh.to(h)],
+            SurfacePoint::Face(..) => vec![],
+        };
+        cap_contour.iter().find_map(|(&n, &c)| {
+            let cv = b.contour_vertices(c);
+            vs.iter().all(|v| cv.contains(v)).then_some(n)
+        })
+    };
+    // Adds `count` points on the cap's contour, in the middle of the largest gaps between its
+    // points, and traces them out to other caps. With `prefer`, the first of the (up to 8)
+    // largest gaps whose dry-run path reaches a preferred cap is taken.
     let add_points = |b: &mut Builder,
                       node: usize,
                       count: usize,
+                      prefer: &dyn Fn(usize) -> bool,
                       cap_points: &mut HashMap<usize, Vec<VertexId>>|
      -> Result<(), LayoutError> {
         let c = cap_contour[&node];
@@ -553,10 +605,11 @@ pub fn build_layout(
                 })
                 .unwrap_or_default();
             pos.sort_by(f64::total_cmp);
-            let t = if pos.is_empty() {
-                0.0
+            // Candidate positions: gap middles, largest gap first.
+            let mut cands: Vec<(f64, f64)> = Vec::new();
+            if pos.is_empty() {
+                cands.push((len, 0.0));
             } else {
-                let mut best = (0.0, 0.0);
                 for i in 0..pos.len() {
                     let next = if i + 1 < pos.len() {
                         pos[i + 1]
@@ -564,17 +617,36 @@ pub fn build_layout(
                         pos[0] + len
                     };
                     let g = next - pos[i];
-                    if g > best.0 {
-                        best = (g, pos[i] + g / 2.0);
-                    }
+                    cands.push((g, pos[i] + g / 2.0));
                 }
-                best.1
-            };
+            }
+            cands.sort_by(|x, y| y.0.total_cmp(&x.0));
+            let mut t = cands[0].1;
+            let f = b.f().to_vec();
+            let stops = b.contour_stops(&all_cap_contours);
+            let o = b.barriers(&[]);
+            for &(_, tc) in cands.iter().take(8) {
+                let Some(p) = b.contour_point(c, tc) else {
+                    continue;
+                };
+                let dest = trace_flow(&b.mesh, &f, p, dir_out(node), &stops, &o)
+                    .ok()
+                    .and_then(|path| match path.end {
+                        FlowEnd::Stop(q) => cap_of_point(b, q),
+                        FlowEnd::Critical(_) => None,
+                    });
+                if dest.is_some_and(|d| d != node && prefer(d)) {
+                    t = tc;
+                    break;
+                }
+            }
             let x = b.point_on_contour(c, t)?;
             cap_points.entry(node).or_default().push(x);
             let stops = b.contour_stops(&all_cap_contours);
             let o = b.barriers(&[x]);
-            let chain = b.flow(x, dir_out(node), &stops, &o, CurveKind::Flow)?;
+            let chain = b
+                .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
+                .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
             let end = *chain.last().unwrap_or(&x);
             let mut found = false;
             for (&n2, &c2) in &cap_contour {
@@ -596,9 +668,9 @@ pub fn build_layout(
         let k = cap_points.get(&node).map_or(0, |p| p.len());
         if k == 0 {
             // Four evenly spread: add one, then three in the largest gaps.
-            add_points(&mut b, node, 4, &mut cap_points)?;
+            add_points(&mut b, node, 4, &|_| true, &mut cap_points)?;
         } else if k == 2 {
-            add_points(&mut b, node, 2, &mut cap_points)?;
+            add_points(&mut b, node, 2, &|_| true, &mut cap_points)?;
         }
     }
     for _ in 0..4 * cap_nodes.len() + 4 {
@@ -608,7 +680,9 @@ pub fn build_layout(
             .filter(|n| cap_points.get(n).map_or(0, |p| p.len()) % 2 == 1)
             .collect();
         let Some(&node) = odd.first() else { break };
-        add_points(&mut b, node, 1, &mut cap_points)?;
+        let counts: HashMap<usize, usize> = cap_points.iter().map(|(&n, p)| (n, p.len())).collect();
+        let is_odd = move |n: usize| counts.get(&n).copied().unwrap_or(0) % 2 == 1;
+        add_points(&mut b, node, 1, &is_odd, &mut cap_points)?;
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
@@ -645,7 +719,8 @@ pub fn build_layout(
         for (i, &(_, v)) in pts.iter().enumerate() {
             if i % 2 == 0 {
                 let o = b.barriers(&[v, center]);
-                b.flow(v, dir, &stops, &o, CurveKind::Spoke)?;
+                b.flow(v, dir, &stops, &o, CurveKind::Spoke)
+                    .map_err(|e| fail(format!("spoke from cap vertex {v}: {e}")))?;
             }
         }
     }
@@ -697,12 +772,34 @@ fn extract_charts(
             4 => ChartKind::Quad,
             8 => ChartKind::Octagon,
             n => {
-                let saddle = boundary.is_empty();
-                let _ = saddle;
+                // Which curves meet at each corner (for the message).
+                let describe = |v: VertexId| {
+                    let mut kinds: Vec<String> = Vec::new();
+                    for (&(a, b), &id) in &curves.edges {
+                        if a == v.0 || b == v.0 {
+                            let ch = &curves.chains[id as usize];
+                            let end =
+                                ch.vertices.first() == Some(&v) || ch.vertices.last() == Some(&v);
+                            kinds.push(format!(
+                                "{}{}",
+                                match ch.kind {
+                                    CurveKind::Contour(c) => format!("c{c}"),
+                                    CurveKind::Flow => format!("f{id}"),
+                                    CurveKind::Spoke => format!("s{id}"),
+                                },
+                                if end && !ch.closed { "*" } else { "" }
+                            ));
+                        }
+                    }
+                    kinds.sort();
+                    format!("{v}[{}]", kinds.join(","))
+                };
+                let desc: Vec<String> = corners.iter().map(|&v| describe(v)).collect();
                 return Err(fail(format!(
-                    "chart {r} has {n} corners ({} faces, {} boundary vertices)",
+                    "chart {r} has {n} corners ({} faces, {} boundary vertices): {}",
                     regions.faces[r as usize].len(),
-                    boundary.len()
+                    boundary.len(),
+                    desc.join(" ")
                 )));
             }
         };

@@ -6,8 +6,15 @@
 //! than its predecessor is raised to the next representable `f64` above it. The result keeps
 //! the order of the symbolic perturbation exactly, with real values every later stage
 //! (contour interpolation) can use, and never adds random noise.
+//!
+//! A raised value is set to `prev + max(ulp, STEP · range)`, not just the next `f64`: long
+//! plateaus (a flat region of a height field, a basin filled by simplification) then keep a
+//! tiny but usable slope, so gradient paths can still cross them.
 
 use crate::mesh::VertexId;
+
+/// Slope given to plateaus, relative to the range of the function.
+pub const STEP: f64 = 1e-9;
 
 /// A simple function: strictly ordered values with their rank.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,6 +45,12 @@ impl SimpleFunction {
     /// Makes `values` simple following a given ascending `order` of vertices (a permutation),
     /// raising values where they do not increase along it.
     pub fn from_order(values: &[f64], order: Vec<u32>) -> Self {
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let step = if hi > lo { STEP * (hi - lo) } else { 0.0 };
         let mut out = values.to_vec();
         let mut rank = vec![0u32; values.len()];
         let mut ties = 0;
@@ -46,7 +59,7 @@ impl SimpleFunction {
             rank[v as usize] = r as u32;
             let x = &mut out[v as usize];
             if !(*x > prev) {
-                *x = prev.next_up();
+                *x = (prev + step).max(prev.next_up());
                 ties += 1;
             }
             prev = *x;

@@ -464,13 +464,13 @@ impl State {
         seg: Option<Seg>,
     ) -> Result<Option<Vec<VertexId>>, TraceError> {
         match o {
-            Orig::Vertex(v) => self.to_vertex(mesh, prev, v, seg),
+            Orig::Vertex(v) => self.join_vertex(mesh, prev, v, seg),
             Orig::Edge { key, .. } => {
                 let Some(loc) = self.locate(mesh, o) else {
                     return Ok(None);
                 };
                 match loc {
-                    Loc::Existing(x) => self.to_vertex(mesh, prev, x, seg),
+                    Loc::Existing(x) => self.join_vertex(mesh, prev, x, seg),
                     Loc::Split(h, t) => {
                         let direct = match (prev, seg) {
                             (None, _) => true,
@@ -508,7 +508,7 @@ impl State {
                             j = k;
                         }
                     }
-                    return self.to_vertex(mesh, prev, corners[j], seg);
+                    return self.join_vertex(mesh, prev, corners[j], seg);
                 }
                 if n_small == 1 {
                     // Onto the edge opposite the small coordinate.
@@ -543,7 +543,7 @@ impl State {
         }
     }
 
-    fn to_vertex(
+    fn join_vertex(
         &mut self,
         mesh: &mut TriMesh,
         prev: Option<VertexId>,

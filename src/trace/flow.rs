@@ -17,20 +17,38 @@
 //! edge whose two faces both flow back into it (a valley or ridge edge) it follows the edge; at
 //! a vertex it takes the steepest edge or the steepest face wedge whose gradient points into
 //! the wedge. A vertex with no strictly monotone move is an extremum ([`FlowEnd::Critical`]).
+//! Edge points closer than [`FlowOptions::snap`] to an end become that vertex.
 //!
 //! # Barriers
 //!
 //! [`FlowOptions::barrier_vertices`] and [`FlowOptions::barrier_edges`] (earlier embedded paths,
 //! saddles) may not be touched: no move may end at a barrier vertex, run along a barrier edge
 //! or end on (that is, cross) a barrier edge. Stops take precedence: a stop vertex or a point
-//! on a stop edge may always be reached, which ends the path. When the steepest move would
-//! touch a barrier the path *deviates*: besides the gradient exit point, each face offers, on
-//! every admissible part of its boundary where `f` is higher (lower) than at the current
-//! point, the two points at [`FlowOptions::offset`] of that interval from its ends; the
-//! steepest of all admissible moves wins. A path pushed by the flow against an earlier path
-//! therefore runs beside it, through the faces next to it, crossing their edges at a fraction
-//! of their length away from it, instead of merging into it. Only when no admissible strictly
-//! monotone move exists is [`TraceError::Blocked`] returned.
+//! on a stop edge may always be reached, which ends the path. Besides the gradient exit point
+//! each face offers *deviating* moves: on every admissible part of its boundary where `f` is
+//! higher (lower) than at the current point, the points at [`FlowOptions::offset`] of that
+//! interval from its ends, its middle and the points at `offset` of the edge from its ends
+//! (all at least `4 · snap` from the edge ends). So a path pushed by the flow against an earlier
+//! path runs beside it, through the faces next to it, crossing their edges a fraction of their
+//! length away from it, instead of merging into it.
+//!
+//! Moves are tried in this order: first those ending at least `offset` (relative to the edge)
+//! away from barrier vertices — at least `(1 − offset) / 2` when both ends of the edge are
+//! barriers, i.e. near the middle of a gap between two paths — steepest first; then the others,
+//! farthest from the barrier first. Without barriers this is the plain steepest path.
+//!
+//! # Search
+//!
+//! Greedy choices can lead into a pocket (a region closed by barriers whose only way up runs
+//! ever closer to a barrier vertex), so the walk is a depth-first search: when no move is left
+//! at a point it backtracks and tries the next move of the previous point. Points proven dead
+//! are remembered: the moves from a point on an edge are the points of the two faces' other
+//! edges above its level, so any point of that edge at a level at least as high is dead too
+//! (likewise for vertices and faces). A move never crosses the face that was just crossed
+//! (whatever it could reach was reachable directly, and zig-zagging inside one face only makes
+//! slivers). The total number of moves, including undone ones, is bounded by
+//! [`FlowOptions::max_steps`]. Only when every admissible strictly monotone continuation of
+//! every point on the way has been exhausted is [`TraceError::Blocked`] returned.
 
 use std::collections::HashSet;
 
@@ -340,28 +358,32 @@ impl StopSet for Stops {
 /// Default of [`FlowOptions::max_steps`].
 pub const DEFAULT_MAX_STEPS: usize = 100_000;
 /// Default of [`FlowOptions::snap`].
-pub const DEFAULT_FLOW_SNAP: f64 = 2e-3;
+pub const DEFAULT_FLOW_SNAP: f64 = 0.02;
 /// Default of [`FlowOptions::offset`].
 pub const DEFAULT_OFFSET: f64 = 0.2;
 
 /// Options of [`trace_flow`].
 ///
-/// Defaults: no barriers, `max_steps = 100_000`, `snap = 2e-3`, `offset = 0.2`.
+/// Defaults: no barriers, `max_steps = 100_000`, `snap = 0.02`, `offset = 0.2`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlowOptions {
     /// Vertices the path may not pass through (earlier paths, saddles) unless they are stops.
     pub barrier_vertices: VertexSet,
     /// Edges the path may not run along or cross (earlier paths) unless they are stops.
     pub barrier_edges: EdgeSet,
-    /// Maximum number of moves before [`TraceError::TooManySteps`].
+    /// Edges the path may cross but not run along (e.g. iso-contours: a path crossing a
+    /// contour must cross it once, not follow it).
+    pub no_along: EdgeSet,
+    /// Maximum number of moves (including moves undone by backtracking) before
+    /// [`TraceError::TooManySteps`].
     pub max_steps: usize,
     /// Edge points closer than this fraction of the edge to an end become that vertex; no
     /// point is ever produced strictly closer to a vertex. Keep it above
     /// [`EmbedOptions::snap`] so embedding never snaps a traced point (clamped to `[0, 0.1]`).
     pub snap: f64,
     /// Where deviating moves cross an admissible boundary interval: at this fraction of the
-    /// interval from its ends (clamped to `[0.01, 0.5]`). Smaller values keep a deviating
-    /// path closer to the barrier it avoids (and steeper).
+    /// interval (and of the edge) from its ends; moves ending closer than this to a barrier
+    /// vertex are tried last (clamped to `[0.01, 0.5]`).
     pub offset: f64,
 }
 
@@ -370,6 +392,7 @@ impl Default for FlowOptions {
         Self {
             barrier_vertices: VertexSet::new(),
             barrier_edges: EdgeSet::new(),
+            no_along: EdgeSet::new(),
             max_steps: DEFAULT_MAX_STEPS,
             snap: DEFAULT_FLOW_SNAP,
             offset: DEFAULT_OFFSET,
@@ -487,7 +510,7 @@ pub fn steepest_neighbor(
 /// Traces the steepest ascending or descending path of `f` from `start` (see the module
 /// documentation) until it reaches the stop set ([`FlowEnd::Stop`]) or an extremum
 /// ([`FlowEnd::Critical`]). The start point is tested neither against the stop set nor
-/// against the barriers.
+/// against the barriers. Costs `O(V)` for input checks plus `O(moves · valence)`.
 ///
 /// # Errors
 ///
@@ -534,53 +557,84 @@ pub fn trace_flow(
         snap,
         offset,
     };
-    let mut cur = start;
-    let mut g_cur = ctx.g_at(cur);
-    let mut points = vec![cur];
-    let mut cands: Vec<Cand> = Vec::new();
-    for step in 0..=opts.max_steps {
-        if step > 0 && ctx.is_stop_point(cur) {
-            return Ok(FlowPath {
-                points,
-                end: FlowEnd::Stop(cur),
-            });
-        }
-        cands.clear();
-        ctx.candidates(cur, g_cur, &mut cands);
-        let best = cands.iter().copied().fold(None::<Cand>, |b, c| match b {
-            Some(b) if !(c.score > b.score) => Some(b),
-            _ => Some(c),
+    let mut search = Search::default();
+    let g0 = ctx.g_at(start);
+    let mut cands = Vec::new();
+    ctx.candidates(start, g0, FaceId::INVALID, &mut cands);
+    if cands.is_empty()
+        && let SurfacePoint::Vertex(v) = start
+        && !ctx.has_higher_neighbor(v, g0)
+    {
+        return Ok(FlowPath {
+            points: vec![start],
+            end: FlowEnd::Critical(v),
         });
-        let Some(best) = best else {
-            if let SurfacePoint::Vertex(v) = cur
-                && !ctx.has_higher_neighbor(v, g_cur)
-            {
-                return Ok(FlowPath {
-                    points,
-                    end: FlowEnd::Critical(v),
-                });
-            }
-            if std::env::var("TRACE_DEBUG").is_ok() {
-                for q in &points {
-                    let x = q.position(mesh);
-                    eprintln!("P {} {} {} {:?}", x[0], x[1], ctx.g_at(*q), q);
-                }
-            }
+    }
+    sort_candidates(&mut cands);
+    let mut stack = vec![Node {
+        point: start,
+        g: g0,
+        via: FaceId::INVALID,
+        cands,
+        next: 0,
+    }];
+    let mut moves = 0usize;
+    let mut first_block: Option<SurfacePoint> = None;
+    // Every iteration either pops a node or consumes one candidate of the top node, and
+    // pushing is limited by `max_steps`, so this loop is bounded.
+    loop {
+        let Some(top) = stack.last_mut() else {
             return Err(TraceError::Blocked {
-                at: cur,
-                steps: step,
+                at: first_block.unwrap_or(start),
+                steps: moves,
             });
         };
-        if step == opts.max_steps {
-            break;
+        let Some(&c) = top.cands.get(top.next) else {
+            // A dead end: everything reachable from here was tried.
+            first_block.get_or_insert(top.point);
+            search.mark_dead(&ctx, top.point, top.g, top.via);
+            stack.pop();
+            continue;
+        };
+        top.next += 1;
+        if search.is_dead(&ctx, c.target, c.g, c.via) {
+            continue;
         }
-        cur = best.target;
-        g_cur = best.g;
-        points.push(cur);
+        if moves >= opts.max_steps {
+            return Err(TraceError::TooManySteps {
+                limit: opts.max_steps,
+            });
+        }
+        moves += 1;
+        let path = |stack: &[Node], last: SurfacePoint| -> Vec<SurfacePoint> {
+            stack.iter().map(|n| n.point).chain([last]).collect()
+        };
+        if ctx.is_stop_point(c.target) {
+            return Ok(FlowPath {
+                points: path(&stack, c.target),
+                end: FlowEnd::Stop(c.target),
+            });
+        }
+        let mut cands = Vec::new();
+        ctx.candidates(c.target, c.g, c.via, &mut cands);
+        if cands.is_empty()
+            && let SurfacePoint::Vertex(v) = c.target
+            && !ctx.has_higher_neighbor(v, c.g)
+        {
+            return Ok(FlowPath {
+                points: path(&stack, c.target),
+                end: FlowEnd::Critical(v),
+            });
+        }
+        sort_candidates(&mut cands);
+        stack.push(Node {
+            point: c.target,
+            g: c.g,
+            via: c.via,
+            cands,
+            next: 0,
+        });
     }
-    Err(TraceError::TooManySteps {
-        limit: opts.max_steps,
-    })
 }
 
 /// Traces a flow path on the current mesh (reading `f` from the vertex attribute
@@ -623,12 +677,90 @@ pub fn trace_and_embed(
 
 // ----- internals -----
 
-/// A possible move: its end point, the value of `s·f` there and its steepness.
+/// A possible move: its end point, the value of `s·f` there, its steepness and the face it
+/// crosses (`INVALID` for a move along an edge).
 #[derive(Clone, Copy, Debug)]
 struct Cand {
     target: SurfacePoint,
     g: f64,
     score: f64,
+    via: FaceId,
+    /// Relative distance to a barrier vertex when below [`FlowOptions::offset`], else ∞.
+    near: f64,
+}
+
+/// A point of the path being searched, with the face crossed to reach it and its candidate
+/// moves (steepest first). Moves never cross the face just crossed: whatever they could reach
+/// was reachable directly from the previous point (the face is convex and `f` linear on it),
+/// and going back and forth inside one face only makes slivers.
+struct Node {
+    point: SurfacePoint,
+    g: f64,
+    via: FaceId,
+    cands: Vec<Cand>,
+    next: usize,
+}
+
+/// The order in which moves are tried: first those keeping at least `offset` (relative) away
+/// from barrier vertices, steepest first; then the others, farthest from the barrier first.
+/// Hugging a barrier vertex ever closer (e.g. going around it) would make slivers.
+fn sort_candidates(c: &mut [Cand]) {
+    c.sort_by(|a, b| {
+        let (sa, sb) = (a.near.is_finite(), b.near.is_finite());
+        sa.cmp(&sb).then_with(|| {
+            if sa {
+                b.near.total_cmp(&a.near)
+            } else {
+                b.score.total_cmp(&a.score)
+            }
+        })
+    });
+}
+
+/// Points known to lead nowhere. From a point on an edge the possible moves are the points of
+/// the two faces' other edges (and the corners) above its level, so a point on the same edge at
+/// a level at least as high can reach no more: it is dead too. Likewise for a face. As the
+/// face a point was reached through is excluded, dead marks are kept per excluded face.
+#[derive(Default)]
+struct Search {
+    dead_vertices: HashSet<(VertexId, FaceId)>,
+    dead_edges: std::collections::HashMap<((VertexId, VertexId), FaceId), f64>,
+    dead_faces: std::collections::HashMap<FaceId, f64>,
+}
+
+impl Search {
+    fn mark_dead(&mut self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId) {
+        match p {
+            SurfacePoint::Vertex(v) => {
+                self.dead_vertices.insert((v, via));
+            }
+            SurfacePoint::Edge(h, _) => {
+                let k = (edge_key(ctx.mesh.from(h), ctx.mesh.to(h)), via);
+                let e = self.dead_edges.entry(k).or_insert(g);
+                *e = e.min(g);
+            }
+            SurfacePoint::Face(f, _) => {
+                let e = self.dead_faces.entry(f).or_insert(g);
+                *e = e.min(g);
+            }
+        }
+    }
+
+    fn is_dead(&self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId) -> bool {
+        let any = FaceId::INVALID;
+        match p {
+            SurfacePoint::Vertex(v) => {
+                self.dead_vertices.contains(&(v, via)) || self.dead_vertices.contains(&(v, any))
+            }
+            SurfacePoint::Edge(h, _) => {
+                let k = edge_key(ctx.mesh.from(h), ctx.mesh.to(h));
+                [via, any]
+                    .iter()
+                    .any(|&x| self.dead_edges.get(&(k, x)).is_some_and(|&d| g >= d))
+            }
+            SurfacePoint::Face(f, _) => self.dead_faces.get(&f).is_some_and(|&d| g >= d),
+        }
+    }
 }
 
 /// Where the current point lies relative to one face.
@@ -726,14 +858,21 @@ impl Ctx<'_> {
         }
     }
 
+    /// Whether a path may run along the edge of `h` (not a `no_along` edge, unless a stop).
+    fn along_ok(&self, h: HalfedgeId) -> bool {
+        !self.opts.no_along.contains_halfedge(self.mesh, h) || self.stop_edge(h)
+    }
+
     /// Whether a path may run along or end on the edge of `h`.
     fn edge_ok(&self, h: HalfedgeId) -> bool {
         !self.opts.barrier_edges.contains_halfedge(self.mesh, h) || self.stop_edge(h)
     }
 
-    /// Whether a path may end a move at `v`.
+    /// Whether a path may end a move at `v`. Barrier vertices are never admissible, not even
+    /// when they are stops: two paths must not end at the same vertex (callers that want a
+    /// shared endpoint, like spokes meeting at an extremum, leave it out of the barriers).
     fn vertex_ok(&self, v: VertexId) -> bool {
-        !self.opts.barrier_vertices.contains(v) || self.stop_vertex(v)
+        !self.opts.barrier_vertices.contains(v)
     }
 
     fn has_higher_neighbor(&self, v: VertexId, g_v: f64) -> bool {
@@ -769,7 +908,7 @@ impl Ctx<'_> {
     }
 
     /// All admissible strictly monotone moves from `cur`.
-    fn candidates(&self, cur: SurfacePoint, g_cur: f64, out: &mut Vec<Cand>) {
+    fn candidates(&self, cur: SurfacePoint, g_cur: f64, via: FaceId, out: &mut Vec<Cand>) {
         let m = self.mesh;
         let p3 = cur.position(m);
         match cur {
@@ -778,15 +917,19 @@ impl Ctx<'_> {
                     self.edge_move(p3, g_cur, h, w, out);
                 }
                 for h in m.outgoing(v).take(m.halfedge_count() + 1) {
-                    self.face_moves(m.face(h), InFace::Corner((h.0 % 3) as usize), g_cur, out);
+                    if m.face(h) != via {
+                        self.face_moves(m.face(h), InFace::Corner((h.0 % 3) as usize), g_cur, out);
+                    }
                 }
             }
             SurfacePoint::Edge(h, t) => {
                 self.edge_move(p3, g_cur, h, m.from(h), out);
                 self.edge_move(p3, g_cur, h, m.to(h), out);
-                self.face_moves(m.face(h), InFace::OnEdge((h.0 % 3) as usize, t), g_cur, out);
+                if m.face(h) != via {
+                    self.face_moves(m.face(h), InFace::OnEdge((h.0 % 3) as usize, t), g_cur, out);
+                }
                 let tw = m.twin(h);
-                if tw.is_valid() {
+                if tw.is_valid() && m.face(tw) != via {
                     self.face_moves(
                         m.face(tw),
                         InFace::OnEdge((tw.0 % 3) as usize, 1.0 - t),
@@ -808,7 +951,7 @@ impl Ctx<'_> {
         if !(rise > rise_tol(rise, g_cur.abs().max(gw.abs()))) {
             return;
         }
-        if !self.edge_ok(h) || !self.vertex_ok(w) {
+        if !self.edge_ok(h) || !self.vertex_ok(w) || !self.along_ok(h) {
             return;
         }
         let d = norm(sub(self.mesh.position(w), p));
@@ -817,6 +960,8 @@ impl Ctx<'_> {
                 target: SurfacePoint::Vertex(w),
                 g: gw,
                 score: rise / d,
+                via: FaceId::INVALID,
+                near: f64::INFINITY,
             });
         }
     }
@@ -860,7 +1005,8 @@ impl Ctx<'_> {
                     let c = fr.v.iter().position(|&x| x == w);
                     if let Some(c) = c
                         && let Some(e) = along_edge(loc, c)
-                        && !self.edge_ok(HalfedgeId(base + e as u32))
+                        && (!self.edge_ok(HalfedgeId(base + e as u32))
+                            || !self.along_ok(HalfedgeId(base + e as u32)))
                     {
                         return;
                     }
@@ -872,12 +1018,38 @@ impl Ctx<'_> {
                 }
                 SurfacePoint::Face(..) => {}
             }
+            // How close (relative to the edge) the target is to a barrier vertex, if closer
+            // than `offset`.
+            let near = match target {
+                SurfacePoint::Edge(h, s) => {
+                    let m = self.mesh;
+                    let bv = &self.opts.barrier_vertices;
+                    let (ba, bb) = (bv.contains(m.from(h)), bv.contains(m.to(h)));
+                    let d = match (ba, bb) {
+                        (true, true) => s.min(1.0 - s),
+                        (true, false) => s,
+                        (false, true) => 1.0 - s,
+                        (false, false) => f64::INFINITY,
+                    };
+                    // Between two barriers, squeezing toward one of them would make the gaps
+                    // left for later paths shrink geometrically: only the middle is safe.
+                    let safe = if ba && bb {
+                        (0.5 - 0.5 * self.offset).max(self.offset)
+                    } else {
+                        self.offset
+                    };
+                    if d < safe { d } else { f64::INFINITY }
+                }
+                _ => f64::INFINITY,
+            };
             let d = norm2(sub2(at, p));
             if d > 0.0 {
                 out.push(Cand {
                     target,
                     g,
                     score: (g - g_cur) / d,
+                    via: face,
+                    near,
                 });
             }
         };
@@ -955,13 +1127,19 @@ impl Ctx<'_> {
             } else {
                 continue;
             };
-            lo = lo.max(self.snap);
-            hi = hi.min(1.0 - self.snap);
-            if !(hi - lo > 1e-12) {
+            // Deviation points keep 4 snaps from the edge ends; intervals narrower than a
+            // snap are not worth a sliver.
+            lo = lo.max(4.0 * self.snap);
+            hi = hi.min(1.0 - 4.0 * self.snap);
+            if !(hi - lo > self.snap.max(1e-9)) {
                 continue;
             }
             let w = self.offset * (hi - lo);
-            for s in [lo + w, hi - w] {
+            let fixed = [self.offset, 1.0 - self.offset];
+            for s in [lo + w, 0.5 * (lo + hi), hi - w]
+                .into_iter()
+                .chain(fixed.into_iter().filter(|s| (lo..=hi).contains(s)))
+            {
                 let s = s.clamp(lo, hi);
                 let target = SurfacePoint::Edge(h, s);
                 try_target(target, lerp2(q[e], q[e1], s), (1.0 - s) * ga + s * gb, out);
