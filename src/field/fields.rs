@@ -217,7 +217,7 @@ pub fn constraints(mesh: &TriMesh, opts: &FieldOptions) -> Result<Constraints, F
     Ok((maxima, minima, cons))
 }
 
-/// Solves a Dirichlet problem for `matrix` with two steps of iterative refinement (so the
+/// Solves a Dirichlet problem for `matrix` with one step of iterative refinement (so the
 /// solution is accurate to near machine precision, which keeps the maximum principle exact
 /// in flat regions).
 fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f64>, FieldError> {
@@ -226,7 +226,7 @@ fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f
     let solver = DirichletSolver::new(matrix, &idx)?;
     let mut x = solver.solve(&vals, None)?;
     let zeros = vec![0.0; vals.len()];
-    for _ in 0..2 {
+    for _ in 0..1 {
         let mut r = matrix.mul_vec(&x)?;
         for v in &mut r {
             *v = -*v;

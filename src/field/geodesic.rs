@@ -72,7 +72,7 @@ pub fn diameter_endpoints(mesh: &TriMesh) -> (VertexId, VertexId) {
     let mut a = argmax(&far);
     let mut b = argmax(&edge_distances(mesh, &[a]));
     let mut len = 0.0;
-    for _ in 0..4 {
+    for _ in 0..2 {
         let d = edge_distances(mesh, &[b]);
         let c2 = argmax(&d);
         if d[c2.idx()] <= len * (1.0 + 1e-9) {

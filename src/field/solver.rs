@@ -115,6 +115,17 @@ pub struct SymmetricMatrix {
 
 /// Builds a CSC matrix from (row, col, value) entries, summing duplicates.
 /// Entries must already be validated (in range, finite).
+/// Parallelism of the numeric factorization: sequential below 150 000 unknowns (threads cost
+/// more than they save there), all rayon threads above — the field solve is the one big
+/// sequential step of the pipeline, so nothing else competes for the cores then.
+fn factor_par(n: usize) -> Par {
+    if n >= 150_000 {
+        Par::rayon(0)
+    } else {
+        Par::Seq
+    }
+}
+
 fn build_csc(n: usize, entries: &[(usize, usize, f64)]) -> SymmetricMatrix {
     let mut count = vec![0usize; n + 1];
     for &(_, j, _) in entries {
@@ -531,14 +542,15 @@ impl Cholesky {
         )
         .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
         let mut values = vec![0.0f64; symbolic.len_val()];
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let par = factor_par(n);
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
         let mut buf = mem_buffer(req)?;
         let res = symbolic.factorize_numeric_llt::<f64>(
             &mut values,
             mat,
             Side::Lower,
             LltRegularization::default(),
-            Par::Seq,
+            par,
             MemStack::new(&mut buf),
             Default::default(),
         );
