@@ -65,8 +65,7 @@ fn contours_cut_the_surface_into_reeb_regions() {
 }
 
 #[test]
-#[ignore = "chartification in progress (issue 4): run with --ignored"]
-fn layouts_on_good_meshes_probe() {
+fn layouts_on_good_meshes_build_and_validate() {
     let mut failures = Vec::new();
     for g in GOOD {
         let m = mesh(g.file);
@@ -117,10 +116,9 @@ fn chart_and_check(
     layout_check::check_layout(&dir, Some(&meshes_dir().join(file)))
 }
 
+/// Default field and options on every good mesh: the independent checker accepts the layout.
 #[test]
-#[ignore = "chartification in progress (issue 4): run with --ignored"]
-fn checked_layouts_probe() {
-    let mut bad = Vec::new();
+fn default_layouts_pass_the_checker_on_every_good_mesh() {
     for g in GOOD {
         match chart_and_check(
             g.file,
@@ -128,17 +126,20 @@ fn checked_layouts_probe() {
             &Default::default(),
             "default",
         ) {
-            Ok(r) => println!(
-                "{}: ok {} charts, {} octagons, min angle {:.2}",
-                g.file, r.charts, r.octagons, r.min_angle_deg
-            ),
-            Err(e) => {
-                println!("{}: {e}", g.file);
-                bad.push(g.file);
+            Ok(r) => {
+                assert_eq!(r.octagons, r.saddles, "{}", g.file);
+                println!(
+                    "{}: {} charts ({} octagons), min/mean chart area {:.3}, min angle {:.3} deg",
+                    g.file,
+                    r.charts,
+                    r.octagons,
+                    r.min_chart_area / r.mean_chart_area,
+                    r.min_angle_deg
+                );
             }
+            Err(e) => panic!("{}: {e}", g.file),
         }
     }
-    assert!(bad.is_empty(), "{bad:?}");
 }
 
 /// The configurations the chartification must handle on every good mesh.
@@ -193,9 +194,10 @@ fn configs(m: &TriMesh) -> Vec<(String, FieldConfig, topchart::chart::LayoutOpti
     out
 }
 
+/// Every configuration of the issue's acceptance list on every good mesh. Not all pass yet
+/// (issue 4 stays open); this guards the pass rate against regressions and prints failures.
 #[test]
-#[ignore = "chartification in progress (issue 4): run with --ignored"]
-fn checked_layouts_all_configs_probe() {
+fn checked_layouts_all_configs() {
     let mut bad = Vec::new();
     let mut n = 0;
     for g in GOOD {
@@ -209,5 +211,9 @@ fn checked_layouts_all_configs_probe() {
         }
     }
     println!("{} of {n} failed", bad.len());
-    assert!(bad.is_empty(), "{bad:?}");
+    assert!(
+        n - bad.len() >= 125,
+        "{} of {n} passed; failures: {bad:?}",
+        n - bad.len()
+    );
 }

@@ -28,8 +28,7 @@ use crate::topology::CriticalKind;
 use crate::trace::contour::{Contour, ContourError, ContourOptions, contour_specs, embed_contours};
 use crate::trace::embed::EmbedOptions;
 use crate::trace::flow::{
-    Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_and_embed,
-    trace_flow,
+    Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_flow,
 };
 
 use super::curves::{CurveKind, Curves};
@@ -194,18 +193,22 @@ impl Builder {
         opts: &FlowOptions,
         kind: CurveKind,
     ) -> Result<Vec<VertexId>, LayoutError> {
-        let (chain, _end) = trace_and_embed(
-            &mut self.mesh,
-            F,
+        let f = self.f().to_vec();
+        let path = trace_flow(
+            &self.mesh,
+            &f,
             SurfacePoint::Vertex(start),
             dir,
             stops,
             opts,
-            &self.embed,
         )?;
+        let chain = crate::trace::embed::embed_polyline(&mut self.mesh, &path.points, &self.embed)?;
         self.curves.sync(&self.mesh);
         if chain.len() < 2 {
-            return Err(fail(format!("flow path from vertex {start} is empty")));
+            return Err(fail(format!(
+                "flow path from vertex {start} is empty (traced {:?}, end {:?})",
+                path.points, path.end
+            )));
         }
         self.curves.add(chain.clone(), false, kind);
         Ok(chain)
@@ -235,12 +238,16 @@ impl Builder {
         let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
         let el = s[i + 1] - s[i];
         let u = if el > 0.0 { (t - s[i]) / el } else { 0.0 };
-        if u < 0.25 {
+        // Input vertices on a contour were snapped onto it and are not exactly on its level:
+        // corners are only placed on vertices the contour created (or new ones).
+        let n0 = self.mesh.input_vertex_count();
+        if u < 0.25 && a.idx() >= n0 {
             return Ok(a);
         }
-        if u > 0.75 {
+        if u > 0.75 && b.idx() >= n0 {
             return Ok(b);
         }
+        let u = u.clamp(0.2, 0.8);
         let h = self
             .mesh
             .find_halfedge(a, b)
