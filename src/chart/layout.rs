@@ -576,7 +576,6 @@ pub fn build_layout(
             Direction::Descend
         }
     };
-    // Adds `count` points on the cap's contour in the largest gaps and traces them out.
     // The cap whose contour holds the end of a (dry-run) path.
     let cap_of_point = |b: &Builder, p: SurfacePoint| -> Option<usize> {
         let vs: Vec<VertexId> = match p {
@@ -589,9 +588,60 @@ pub fn build_layout(
             vs.iter().all(|v| cv.contains(v)).then_some(n)
         })
     };
-    // Adds `count` points on the cap's contour, in the middle of the largest gaps between its
-    // points, and traces them out to other caps. With `prefer`, the first of the (up to 8)
-    // largest gaps whose dry-run path reaches a preferred cap is taken.
+    // Candidate new points on a cap's contour (middles of the largest gaps between its points,
+    // largest first, at most 8) with the cap a dry-run flow path from each reaches.
+    let candidates = |b: &Builder,
+                      node: usize,
+                      cap_points: &HashMap<usize, Vec<VertexId>>|
+     -> Vec<(f64, Option<usize>)> {
+        let c = cap_contour[&node];
+        let vs = b.contour_vertices(c).to_vec();
+        let s = b.arclength(&vs);
+        let len = s[vs.len()];
+        let mut pos: Vec<f64> = cap_points
+            .get(&node)
+            .map(|p| {
+                p.iter()
+                    .filter_map(|&v| b.position_on_contour(c, v))
+                    .collect()
+            })
+            .unwrap_or_default();
+        pos.sort_by(f64::total_cmp);
+        let mut gaps: Vec<(f64, f64)> = Vec::new();
+        if pos.is_empty() {
+            gaps.push((len, 0.0));
+        } else {
+            for i in 0..pos.len() {
+                let next = if i + 1 < pos.len() {
+                    pos[i + 1]
+                } else {
+                    pos[0] + len
+                };
+                let g = next - pos[i];
+                gaps.push((g, pos[i] + g / 2.0));
+            }
+        }
+        gaps.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let f = b.f().to_vec();
+        let stops = b.contour_stops(&all_cap_contours);
+        let o = b.barriers(&[]);
+        gaps.iter()
+            .take(8)
+            .map(|&(_, tc)| {
+                let dest = b.contour_point(c, tc).and_then(|p| {
+                    trace_flow(&b.mesh, &f, p, dir_out(node), &stops, &o)
+                        .ok()
+                        .and_then(|path| match path.end {
+                            FlowEnd::Stop(q) => cap_of_point(b, q),
+                            FlowEnd::Critical(_) => None,
+                        })
+                });
+                (tc, dest.filter(|&d| d != node))
+            })
+            .collect()
+    };
+    // Adds `count` points on the cap's contour and traces them out to other caps; the first
+    // candidate whose dry-run path reaches a cap accepted by `prefer` is taken.
     let add_points = |b: &mut Builder,
                       node: usize,
                       count: usize,
@@ -600,53 +650,12 @@ pub fn build_layout(
      -> Result<(), LayoutError> {
         let c = cap_contour[&node];
         for _ in 0..count {
-            let vs = b.contour_vertices(c).to_vec();
-            let s = b.arclength(&vs);
-            let len = s[vs.len()];
-            let mut pos: Vec<f64> = cap_points
-                .get(&node)
-                .map(|p| {
-                    p.iter()
-                        .filter_map(|&v| b.position_on_contour(c, v))
-                        .collect()
-                })
-                .unwrap_or_default();
-            pos.sort_by(f64::total_cmp);
-            // Candidate positions: gap middles, largest gap first.
-            let mut cands: Vec<(f64, f64)> = Vec::new();
-            if pos.is_empty() {
-                cands.push((len, 0.0));
-            } else {
-                for i in 0..pos.len() {
-                    let next = if i + 1 < pos.len() {
-                        pos[i + 1]
-                    } else {
-                        pos[0] + len
-                    };
-                    let g = next - pos[i];
-                    cands.push((g, pos[i] + g / 2.0));
-                }
-            }
-            cands.sort_by(|x, y| y.0.total_cmp(&x.0));
-            let mut t = cands[0].1;
-            let f = b.f().to_vec();
-            let stops = b.contour_stops(&all_cap_contours);
-            let o = b.barriers(&[]);
-            for &(_, tc) in cands.iter().take(8) {
-                let Some(p) = b.contour_point(c, tc) else {
-                    continue;
-                };
-                let dest = trace_flow(&b.mesh, &f, p, dir_out(node), &stops, &o)
-                    .ok()
-                    .and_then(|path| match path.end {
-                        FlowEnd::Stop(q) => cap_of_point(b, q),
-                        FlowEnd::Critical(_) => None,
-                    });
-                if dest.is_some_and(|d| d != node && prefer(d)) {
-                    t = tc;
-                    break;
-                }
-            }
+            let cands = candidates(b, node, cap_points);
+            let t = cands
+                .iter()
+                .find(|(_, d)| d.is_some_and(prefer))
+                .or(cands.first())
+                .map_or(0.0, |x| x.0);
             let x = b.point_on_contour(c, t)?;
             cap_points.entry(node).or_default().push(x);
             let stops = b.contour_stops(&all_cap_contours);
@@ -680,16 +689,61 @@ pub fn build_layout(
             add_points(&mut b, node, 2, &|_| true, &mut cap_points)?;
         }
     }
+    // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
+    // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
+    // start and flips that of its end.
     for _ in 0..4 * cap_nodes.len() + 4 {
+        let count =
+            |n: usize, cp: &HashMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
         let odd: Vec<usize> = cap_nodes
             .iter()
             .copied()
-            .filter(|n| cap_points.get(n).map_or(0, |p| p.len()) % 2 == 1)
+            .filter(|&n| count(n, &cap_points) % 2 == 1)
             .collect();
-        let Some(&node) = odd.first() else { break };
-        let counts: HashMap<usize, usize> = cap_points.iter().map(|(&n, p)| (n, p.len())).collect();
-        let is_odd = move |n: usize| counts.get(&n).copied().unwrap_or(0) % 2 == 1;
-        add_points(&mut b, node, 1, &is_odd, &mut cap_points)?;
+        let Some(&start) = odd.first() else { break };
+        let reach: HashMap<usize, Vec<usize>> = cap_nodes
+            .iter()
+            .map(|&n| {
+                let mut d: Vec<usize> = candidates(&b, n, &cap_points)
+                    .into_iter()
+                    .filter_map(|x| x.1)
+                    .collect();
+                d.sort_unstable();
+                d.dedup();
+                (n, d)
+            })
+            .collect();
+        // BFS from `start` to the nearest other odd cap.
+        let mut prev: HashMap<usize, usize> = HashMap::new();
+        let mut queue = std::collections::VecDeque::from([start]);
+        let mut target = None;
+        while let Some(n) = queue.pop_front() {
+            if n != start && count(n, &cap_points) % 2 == 1 {
+                target = Some(n);
+                break;
+            }
+            for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
+                if m != start && !prev.contains_key(&m) {
+                    prev.insert(m, n);
+                    queue.push_back(m);
+                }
+            }
+        }
+        let Some(target) = target else {
+            return Err(fail(format!(
+                "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
+                reeb.nodes[start].vertex
+            )));
+        };
+        // First hop on the way from start to target.
+        let mut hop = target;
+        while prev.get(&hop) != Some(&start) {
+            match prev.get(&hop) {
+                Some(&p) => hop = p,
+                None => break,
+            }
+        }
+        add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points)?;
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
@@ -712,6 +766,9 @@ pub fn build_layout(
     }
 
     // ---- Caps into quads: spokes from every other boundary corner to the extremum ----
+    // Spokes are straight chords of the cap's Tutte embedding in the unit disk, so they
+    // cannot cross or touch (see `disk`): the first two go through the centre in one
+    // polyline; each further one is a chord of the sector it splits, mapped afresh.
     for &node in &cap_nodes {
         let c = cap_contour[&node];
         let center = reeb.nodes[node].vertex;
@@ -720,15 +777,46 @@ pub fn build_layout(
             .filter_map(|&v| b.position_on_contour(c, v).map(|p| (p, v)))
             .collect();
         pts.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let dir = dir_out(node).reverse();
-        let mut stops = Stops::default();
-        stops.vertices.insert(center);
-        for (i, &(_, v)) in pts.iter().enumerate() {
-            if i % 2 == 0 {
-                let o = b.barriers(&[v, center]);
-                b.flow(v, dir, &stops, &o, CurveKind::Spoke)
-                    .map_err(|e| fail(format!("spoke from cap vertex {v}: {e}")))?;
-            }
+        let spokes: Vec<VertexId> = pts.iter().step_by(2).map(|x| x.1).collect();
+        let region_with = |b: &Builder, u: VertexId, w: VertexId| -> Option<Vec<FaceId>> {
+            let regions = Regions::compute(&b.mesh, &b.curves);
+            let ru: HashSet<u32> = b
+                .mesh
+                .outgoing(u)
+                .map(|h| regions.of_face[b.mesh.face(h).idx()])
+                .collect();
+            b.mesh
+                .outgoing(w)
+                .map(|h| regions.of_face[b.mesh.face(h).idx()])
+                .find(|r| ru.contains(r))
+                .map(|r| regions.faces[r as usize].clone())
+        };
+        let embed_chord = |b: &mut Builder, pts: Vec<SurfacePoint>| -> Result<(), LayoutError> {
+            let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &pts, &b.embed)?;
+            b.curves.sync(&b.mesh);
+            b.curves.add(chain, false, CurveKind::Spoke);
+            Ok(())
+        };
+        if spokes.len() < 2 {
+            return Err(fail(format!("cap of vertex {center} has too few corners")));
+        }
+        {
+            let faces = region_with(&b, center, spokes[0])
+                .ok_or_else(|| fail(format!("cap of vertex {center} not found")))?;
+            let map = super::disk::DiskMap::new(&b.mesh, &faces)
+                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+            let mut line = map.chord(&b.mesh, spokes[0], center)?;
+            let second = map.chord(&b.mesh, center, spokes[1])?;
+            line.extend(second.into_iter().skip(1));
+            embed_chord(&mut b, line)?;
+        }
+        for &p in &spokes[2..] {
+            let faces = region_with(&b, center, p)
+                .ok_or_else(|| fail(format!("sector of cap vertex {center} not found")))?;
+            let map = super::disk::DiskMap::new(&b.mesh, &faces)
+                .map_err(|e| fail(format!("sector of cap vertex {center}: {e}")))?;
+            let line = map.chord(&b.mesh, center, p)?;
+            embed_chord(&mut b, line)?;
         }
     }
     let t_removal_seconds = t1.elapsed().as_secs_f64();

@@ -3,9 +3,11 @@
 //!
 //! - [`curves`]: layout curves as vertex chains, kept in sync with mesh edits.
 //! - [`regions`]: faces grouped into regions bounded by curves.
+//! - [`disk`]: disk regions mapped to the unit disk; straight chords back on the surface.
 //! - [`layout`]: the algorithm end to end ([`build_layout`]).
 
 pub mod curves;
+pub mod disk;
 pub mod regions;
 
 pub mod layout;
