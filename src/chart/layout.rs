@@ -184,6 +184,29 @@ impl Builder {
         o
     }
 
+    /// Barriers for a path starting at `x` on a contour: the usual ones, plus every contour
+    /// through `x` (all its edges, all its vertices but `x`). Embedded contours pass through
+    /// snapped vertices a little off their level, so a monotone path could otherwise cross its
+    /// own contour twice; walled off, it must leave on the right side at once (the tracer
+    /// backtracks out of the wrong one).
+    fn barriers_from(&self, x: VertexId, allow: &[VertexId]) -> FlowOptions {
+        let mut o = self.barriers(allow);
+        for ch in &self.curves.chains {
+            if let CurveKind::Contour(_) = ch.kind
+                && ch.vertices.contains(&x)
+            {
+                let n = ch.vertices.len();
+                for i in 0..n {
+                    o.barrier_edges.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                    if ch.vertices[i] != x {
+                        o.barrier_vertices.insert(ch.vertices[i]);
+                    }
+                }
+            }
+        }
+        o
+    }
+
     /// Traces from `start` and embeds the path as a flow curve; returns its chain.
     fn flow(
         &mut self,
@@ -513,7 +536,7 @@ pub fn build_layout(
         let into = to_single.reverse();
         let mut ends = Vec::with_capacity(4);
         for &x in &corners {
-            let o = b.barriers(&[x]);
+            let o = b.barriers_from(x, &[x]);
             let chain = b
                 .flow(x, into, &stops, &o, CurveKind::Flow)
                 .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
@@ -556,7 +579,7 @@ pub fn build_layout(
             continue;
         }
         let stops = b.contour_stops(&all_cap_contours);
-        let o = b.barriers(&[x]);
+        let o = b.barriers_from(x, &[x]);
         let chain = b
             .flow(x, dir, &stops, &o, CurveKind::Flow)
             .map_err(|e| fail(format!("continuation from rhombus corner {x}: {e}")))?;
@@ -658,8 +681,9 @@ pub fn build_layout(
                 .map_or(0.0, |x| x.0);
             let x = b.point_on_contour(c, t)?;
             cap_points.entry(node).or_default().push(x);
-            let stops = b.contour_stops(&all_cap_contours);
-            let o = b.barriers(&[x]);
+            let others: Vec<usize> = all_cap_contours.iter().copied().filter(|&k| k != c).collect();
+            let stops = b.contour_stops(&others);
+            let o = b.barriers_from(x, &[x]);
             let chain = b
                 .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
                 .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
