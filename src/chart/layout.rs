@@ -170,11 +170,17 @@ impl Builder {
         for &s in &self.saddles {
             o.barrier_vertices.insert(s);
         }
+        let n0 = self.mesh.input_vertex_count();
         for ch in &self.curves.chains {
             if let CurveKind::Contour(_) = ch.kind {
                 let n = ch.vertices.len();
                 for i in 0..n {
                     o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                    // Input vertices snapped onto a contour are a little off its level: paths
+                    // neither cross nor end there (their links may lie on the wrong side).
+                    if ch.vertices[i].idx() < n0 {
+                        o.barrier_vertices.insert(ch.vertices[i]);
+                    }
                 }
             }
         }
@@ -197,7 +203,8 @@ impl Builder {
             {
                 let n = ch.vertices.len();
                 for i in 0..n {
-                    o.barrier_edges.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                    o.barrier_edges
+                        .insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
                     if ch.vertices[i] != x {
                         o.barrier_vertices.insert(ch.vertices[i]);
                     }
@@ -225,6 +232,13 @@ impl Builder {
             stops,
             opts,
         )?;
+        if let FlowEnd::Critical(v) = path.end
+            && !stops.vertices.contains(v)
+        {
+            return Err(fail(format!(
+                "flow path from vertex {start} reached critical vertex {v} instead of its target"
+            )));
+        }
         let chain = crate::trace::embed::embed_polyline(&mut self.mesh, &path.points, &self.embed)?;
         self.curves.sync(&self.mesh);
         if chain.len() < 2 {
@@ -544,10 +558,10 @@ pub fn build_layout(
             ends.push(q);
         }
         for &x in &corners {
-            continuations.push((x, to_single, ni));
+            continuations.push((x, to_single, 0));
         }
         for &q in &ends {
-            continuations.push((q, into, ni));
+            continuations.push((q, into, 1));
         }
     }
     let chart_seconds = t0.elapsed().as_secs_f64();
@@ -573,16 +587,19 @@ pub fn build_layout(
         }
         false
     };
-    for &(x, dir, _) in &continuations {
+    for &(x, dir, tag) in &continuations {
         // A corner already on a cap contour needs no continuation.
         if record_end(&b, x, &mut cap_points) {
             continue;
         }
         let stops = b.contour_stops(&all_cap_contours);
         let o = b.barriers_from(x, &[x]);
-        let chain = b
-            .flow(x, dir, &stops, &o, CurveKind::Flow)
-            .map_err(|e| fail(format!("continuation from rhombus corner {x}: {e}")))?;
+        let chain = b.flow(x, dir, &stops, &o, CurveKind::Flow).map_err(|e| {
+            fail(format!(
+                "continuation from rhombus {} corner {x}: {e}",
+                if tag == 0 { "single-side" } else { "far-side" }
+            ))
+        })?;
         let end = *chain.last().unwrap_or(&x);
         if !record_end(&b, end, &mut cap_points) {
             return Err(fail(format!(
@@ -681,7 +698,11 @@ pub fn build_layout(
                 .map_or(0.0, |x| x.0);
             let x = b.point_on_contour(c, t)?;
             cap_points.entry(node).or_default().push(x);
-            let others: Vec<usize> = all_cap_contours.iter().copied().filter(|&k| k != c).collect();
+            let others: Vec<usize> = all_cap_contours
+                .iter()
+                .copied()
+                .filter(|&k| k != c)
+                .collect();
             let stops = b.contour_stops(&others);
             let o = b.barriers_from(x, &[x]);
             let chain = b
