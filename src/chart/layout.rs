@@ -18,7 +18,7 @@
 //! The charts are the regions left by all curves; corners are the vertices where three or
 //! more curve edges meet, plus the cap centres.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use crate::mesh::surface_point::SurfacePoint;
 use crate::mesh::trimesh::{norm, sub};
@@ -571,14 +571,14 @@ pub fn build_layout(
     let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
         .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
         .collect();
-    let cap_contour: HashMap<usize, usize> = cap_nodes
+    let cap_contour: BTreeMap<usize, usize> = cap_nodes
         .iter()
         .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
         .collect();
     let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
     // Points on each cap contour.
-    let mut cap_points: HashMap<usize, Vec<VertexId>> = HashMap::new();
-    let record_end = |b: &Builder, v: VertexId, cap_points: &mut HashMap<usize, Vec<VertexId>>| {
+    let mut cap_points: BTreeMap<usize, Vec<VertexId>> = BTreeMap::new();
+    let record_end = |b: &Builder, v: VertexId, cap_points: &mut BTreeMap<usize, Vec<VertexId>>| {
         for (&node, &c) in &cap_contour {
             if b.contour_vertices(c).contains(&v) {
                 cap_points.entry(node).or_default().push(v);
@@ -632,7 +632,7 @@ pub fn build_layout(
     // largest first, at most 8) with the cap a dry-run flow path from each reaches.
     let candidates = |b: &Builder,
                       node: usize,
-                      cap_points: &HashMap<usize, Vec<VertexId>>|
+                      cap_points: &BTreeMap<usize, Vec<VertexId>>|
      -> Vec<(f64, Option<usize>)> {
         let c = cap_contour[&node];
         let vs = b.contour_vertices(c).to_vec();
@@ -686,7 +686,7 @@ pub fn build_layout(
                       node: usize,
                       count: usize,
                       prefer: &dyn Fn(usize) -> bool,
-                      cap_points: &mut HashMap<usize, Vec<VertexId>>|
+                      cap_points: &mut BTreeMap<usize, Vec<VertexId>>|
      -> Result<(), LayoutError> {
         let c = cap_contour[&node];
         for _ in 0..count {
@@ -739,14 +739,14 @@ pub fn build_layout(
     // start and flips that of its end.
     for _ in 0..4 * cap_nodes.len() + 4 {
         let count =
-            |n: usize, cp: &HashMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
+            |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
         let odd: Vec<usize> = cap_nodes
             .iter()
             .copied()
             .filter(|&n| count(n, &cap_points) % 2 == 1)
             .collect();
         let Some(&start) = odd.first() else { break };
-        let reach: HashMap<usize, Vec<usize>> = cap_nodes
+        let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
             .iter()
             .map(|&n| {
                 let mut d: Vec<usize> = candidates(&b, n, &cap_points)
@@ -759,7 +759,7 @@ pub fn build_layout(
             })
             .collect();
         // BFS from `start` to the nearest other odd cap.
-        let mut prev: HashMap<usize, usize> = HashMap::new();
+        let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
         let mut queue = std::collections::VecDeque::from([start]);
         let mut target = None;
         while let Some(n) = queue.pop_front() {
