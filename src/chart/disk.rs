@@ -123,6 +123,18 @@ impl DiskMap {
         a: VertexId,
         b: VertexId,
     ) -> Result<Vec<SurfacePoint>, LayoutError> {
+        self.chord_snapped(mesh, a, b, CHORD_SNAP)
+    }
+
+    /// [`DiskMap::chord`] with crossings within `snap` of an interior vertex moved onto it
+    /// (`0` for an exactly straight chord).
+    pub fn chord_snapped(
+        &self,
+        mesh: &TriMesh,
+        a: VertexId,
+        b: VertexId,
+        snap: f64,
+    ) -> Result<Vec<SurfacePoint>, LayoutError> {
         let la = VertexId(
             *self
                 .to_local
@@ -135,7 +147,7 @@ impl DiskMap {
                 .get(&b.0)
                 .ok_or_else(|| fail(format!("{b} is not in the region")))?,
         );
-        let local_pts = self.trace(la, lb)?;
+        let local_pts = self.trace(la, lb, snap)?;
         let mut out = Vec::with_capacity(local_pts.len());
         for p in local_pts {
             out.push(match p {
@@ -156,13 +168,20 @@ impl DiskMap {
         Ok(out)
     }
 
-    /// The end of edge `p→q` a crossing at parameter `t` snaps onto: within [`CHORD_SNAP`]
-    /// of an end that is interior (or the chord's target `b`).
-    fn snap_to(&self, p: VertexId, q: VertexId, t: f64, b: VertexId) -> Option<VertexId> {
+    /// The end of edge `p→q` a crossing at parameter `t` snaps onto: within `snap` of an end
+    /// that is interior (or the chord's target `b`).
+    fn snap_to(
+        &self,
+        p: VertexId,
+        q: VertexId,
+        t: f64,
+        b: VertexId,
+        snap: f64,
+    ) -> Option<VertexId> {
         let ok = |v: VertexId| v == b || !self.local.is_boundary_vertex(v);
-        if t < CHORD_SNAP && ok(p) {
+        if t < snap && ok(p) {
             Some(p)
-        } else if t > 1.0 - CHORD_SNAP && ok(q) {
+        } else if t > 1.0 - snap && ok(q) {
             Some(q)
         } else {
             None
@@ -174,7 +193,12 @@ impl DiskMap {
     }
 
     /// Walks the straight segment from local vertex `a` to `b` through the embedding.
-    fn trace(&self, a: VertexId, b: VertexId) -> Result<Vec<SurfacePoint>, LayoutError> {
+    fn trace(
+        &self,
+        a: VertexId,
+        b: VertexId,
+        snap: f64,
+    ) -> Result<Vec<SurfacePoint>, LayoutError> {
         let m = &self.local;
         let pa = self.uv[a.idx()];
         let pb = self.uv[b.idx()];
@@ -226,7 +250,7 @@ impl DiskMap {
                         if along(q) > sv + 1e-12 {
                             // The crossed edge w→x is next(h) in this face; a crossing next to
                             // an interior end snaps onto it (no slivers).
-                            next = Some(match self.snap_to(w, x, t, b) {
+                            next = Some(match self.snap_to(w, x, t, b, snap) {
                                 Some(u) => (Some(u), HalfedgeId::INVALID, 0.0),
                                 None => (None, m.next(h), t),
                             });
@@ -277,7 +301,7 @@ impl DiskMap {
             };
             let t = s0 / (s0 - s1);
             let _ = y;
-            if let Some(u) = self.snap_to(m.from(h_exit), m.to(h_exit), t, b) {
+            if let Some(u) = self.snap_to(m.from(h_exit), m.to(h_exit), t, b, snap) {
                 out.push(SurfacePoint::Vertex(u));
                 at_vertex = Some(u);
                 continue;

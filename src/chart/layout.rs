@@ -546,10 +546,11 @@ pub fn build_layout(
             )));
         }
         // Four sides into the saddle region, ending on the other contours.
-        let stops = b.contour_stops(&others);
         let into = to_single.reverse();
         let mut ends = Vec::with_capacity(4);
         for &x in &corners {
+            // Recomputed for every side: the previous side split a contour edge.
+            let stops = b.contour_stops(&others);
             let o = b.barriers_from(x, &[x]);
             let chain = b
                 .flow(x, into, &stops, &o, CurveKind::Flow)
@@ -850,9 +851,22 @@ pub fn build_layout(
                 .ok_or_else(|| fail(format!("cap of vertex {center} not found")))?;
             let map = super::disk::DiskMap::new(&b.mesh, &faces)
                 .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-            let mut line = map.chord(&b.mesh, spokes[0], center)?;
-            let second = map.chord(&b.mesh, center, spokes[1])?;
-            line.extend(second.into_iter().skip(1));
+            // The two chords through the centre must not share a vertex (snapping could make
+            // them): fall back to exact chords then.
+            let through = |snap: f64| -> Result<Vec<SurfacePoint>, LayoutError> {
+                let mut line = map.chord_snapped(&b.mesh, spokes[0], center, snap)?;
+                let second = map.chord_snapped(&b.mesh, center, spokes[1], snap)?;
+                line.extend(second.into_iter().skip(1));
+                Ok(line)
+            };
+            let mut line = through(super::disk::CHORD_SNAP)?;
+            let mut seen = HashSet::new();
+            if !line.iter().all(|p| match p {
+                SurfacePoint::Vertex(v) => seen.insert(v.0),
+                _ => true,
+            }) {
+                line = through(0.0)?;
+            }
             embed_chord(&mut b, line)?;
         }
         for &p in &spokes[2..] {
