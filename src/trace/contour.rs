@@ -380,6 +380,11 @@ pub fn embed_contours(
                     let t = ((c - fa) / (fb - fa)).clamp(1e-12, 1.0 - 1e-12);
                     let orig = chains.original_edge(n0, a, b);
                     let m = mesh.split_edge(h, t)?;
+                    // Exactly on the level (interpolation is off by an ulp or two), so that no
+                    // monotone path can zig-zag from one contour vertex to the next.
+                    if let Some(fa) = mesh.attribute_mut(f_attr) {
+                        fa[m.idx()] = c;
+                    }
                     if let Some(e) = orig {
                         chains.on.entry(e).or_default().push(m);
                         chains.edge_of.insert(m.0, e);
