@@ -408,8 +408,39 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     Ok(ExitCode::SUCCESS)
 }
 
+/// Parses the command line; usage errors become one line on stderr (exit code 2).
+fn parse_cli() -> Result<Cli, ExitCode> {
+    use clap::error::ErrorKind;
+    match Cli::try_parse() {
+        Ok(c) => Ok(c),
+        Err(e) => match e.kind() {
+            ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                let _ = e.print();
+                Err(
+                    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                        ExitCode::from(2)
+                    } else {
+                        ExitCode::SUCCESS
+                    },
+                )
+            }
+            _ => {
+                let text = e.to_string();
+                let first = text.lines().next().unwrap_or("error: invalid arguments");
+                eprintln!("{first} (see topchart --help)");
+                Err(ExitCode::from(2))
+            }
+        },
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse_cli() {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
     let result = match &cli.command {
         Command::Info { mesh, json } => info(mesh, *json),
         Command::Field { run, field: f } => field(run, f),

@@ -217,3 +217,49 @@ fn checked_layouts_all_configs() {
         n - bad.len()
     );
 }
+
+#[test]
+fn chart_cli_writes_a_checked_layout() {
+    use std::process::Command;
+    let dir = tempdir("chart-cli");
+    let out = dir.join("torus");
+    let r = Command::new(bin())
+        .args([
+            "chart",
+            "builtin:torus",
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let report = layout_check::check_layout(&out, Some(std::path::Path::new("builtin:torus")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["charts"], report.charts);
+    assert_eq!(v["octagons"], report.octagons);
+    assert_eq!(report.octagons, 2);
+    // Bad layout options: one-line errors, exit 2, nothing written.
+    for args in [
+        vec!["--a", "90", "--b", "10"],
+        vec!["--d", "-1"],
+        vec!["--a", "0"],
+    ] {
+        let bad = dir.join("bad");
+        let r = Command::new(bin())
+            .args(["chart", "builtin:torus", "-o"])
+            .arg(&bad)
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        assert_eq!(String::from_utf8_lossy(&r.stderr).trim().lines().count(), 1);
+        assert!(!bad.exists());
+    }
+}

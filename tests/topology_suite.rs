@@ -261,3 +261,106 @@ fn bad_field_options_are_errors_not_panics() {
     let f = topchart::field::compute_field(&m, &o).unwrap();
     assert_eq!(f.maxima, vec![VertexId(17)]);
 }
+
+#[test]
+fn field_cli_writes_field_ply_and_reeb_json() {
+    use std::process::Command;
+    let dir = tempdir("field-cli");
+    let torus = meshes_dir().join("torus.obj");
+    let out = dir.join("torus");
+    let r = Command::new(bin())
+        .args([
+            "field",
+            torus.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let reeb: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("reeb.json")).unwrap()).unwrap();
+    assert_eq!(reeb["format"], "topchart-reeb");
+    assert_eq!(reeb["genus"], 1);
+    assert_eq!(reeb["reeb_graph"]["loops"], 1);
+    let nodes = reeb["reeb_graph"]["nodes"].as_array().unwrap().len();
+    assert_eq!(reeb["critical_points"].as_array().unwrap().len(), nodes);
+    let bytes = std::fs::read(out.join("field.ply")).unwrap();
+    let f = topchart::io::read_ply_vertex_property(&bytes, "f").unwrap();
+    let arc = topchart::io::read_ply_vertex_property(&bytes, "arc").unwrap();
+    assert_eq!(f.len(), 2304);
+    assert_eq!(arc.len(), 2304);
+    assert!(f.iter().all(|x| (0.0..=1.0).contains(x)));
+    // Refuses to overwrite without --force, and writes nothing new.
+    let again = Command::new(bin())
+        .args([
+            "field",
+            torus.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+
+    // A user field read back from the file written above (PLY property) and from a text
+    // column gives the same critical structure.
+    let col = dir.join("f.txt");
+    let text: String = f.iter().map(|x| format!("{x}\n")).collect();
+    std::fs::write(&col, text).unwrap();
+    for spec in [
+        format!("file:{}", out.join("field.ply").display()),
+        format!("file:{}", col.display()),
+    ] {
+        let o = dir.join(format!("user-{}", spec.len()));
+        let r = Command::new(bin())
+            .args([
+                "field",
+                torus.to_str().unwrap(),
+                "--field",
+                &spec,
+                "--persistence",
+                "0",
+                "-o",
+            ])
+            .arg(&o)
+            .args(["--json"])
+            .output()
+            .unwrap();
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{spec}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert_eq!(v["reeb_loops"], 1, "{spec}");
+        assert_eq!(v["maxima"], 1, "{spec}");
+        assert_eq!(v["minima"], 1, "{spec}");
+    }
+    // Bad field options are one-line errors with exit code 2.
+    for args in [
+        vec!["--field", "eigen:zero"],
+        vec!["--field", "bogus"],
+        vec!["--max", "999999"],
+        vec!["--max", "5", "--min", "5"],
+        vec!["--persistence", "2"],
+    ] {
+        let r = Command::new(bin())
+            .args(["field", torus.to_str().unwrap(), "-o"])
+            .arg(dir.join("bad"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(e.trim().lines().count(), 1, "{args:?}: {e}");
+        assert!(!dir.join("bad").exists(), "{args:?}");
+    }
+}

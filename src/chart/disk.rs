@@ -193,12 +193,7 @@ impl DiskMap {
     }
 
     /// Walks the straight segment from local vertex `a` to `b` through the embedding.
-    fn trace(
-        &self,
-        a: VertexId,
-        b: VertexId,
-        snap: f64,
-    ) -> Result<Vec<SurfacePoint>, LayoutError> {
+    fn trace(&self, a: VertexId, b: VertexId, snap: f64) -> Result<Vec<SurfacePoint>, LayoutError> {
         let m = &self.local;
         let pa = self.uv[a.idx()];
         let pb = self.uv[b.idx()];
