@@ -263,3 +263,76 @@ fn chart_cli_writes_a_checked_layout() {
         assert!(!bad.exists());
     }
 }
+
+/// A monkey saddle (multiplicity 2) at a valence-6 vertex of an icosphere (and its antipode:
+/// the field is the degree-3 spherical harmonic Re(z^3)): the layout unfolds both into simple
+/// saddles and gets one octagon per unit of multiplicity. Known to fail today (a continuation
+/// path runs into the unfolded neighbourhood); kept as the target for issue 4.
+#[test]
+#[ignore = "known failure: layouts of unfolded multi-saddles (issue 4 stays open)"]
+fn monkey_saddle_layout_has_two_octagons() {
+    use topchart::field::{FieldKind, FieldOptions};
+    use topchart::mesh::trimesh::{cross, dot, norm, scale, sub};
+    let soup = topchart::mesh::shapes::icosphere(3);
+    let (m, _) = TriMesh::from_soup(&soup).unwrap();
+    let v = m.vertices().find(|&v| m.valence(v) == 6).unwrap();
+    let n = m.position(v);
+    let a = if n[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let t0 = scale(cross(n, a), 1.0 / norm(cross(n, a)));
+    let s0 = cross(n, t0);
+    // Turned a little so that no neighbour lies on a zero line of Re(z^3).
+    let (c, s) = (0.1f64.cos(), 0.1f64.sin());
+    let t1 = [
+        c * t0[0] + s * s0[0],
+        c * t0[1] + s * s0[1],
+        c * t0[2] + s * s0[2],
+    ];
+    let t2 = cross(n, t1);
+    let f: Vec<f64> = m
+        .positions()
+        .iter()
+        .map(|p| {
+            let d = sub(*p, n);
+            let (x, y) = (dot(d, t1), dot(d, t2));
+            x * x * x - 3.0 * x * y * y
+        })
+        .collect();
+    let cfg = FieldConfig {
+        field: FieldOptions {
+            kind: FieldKind::Values(f),
+            ..Default::default()
+        },
+        persistence: Some(0.0),
+    };
+    let t = topology(&m, &cfg).unwrap();
+    let mv = t
+        .critical_points
+        .iter()
+        .find(|c| c.vertex == v)
+        .map(|c| c.multiplicity);
+    assert_eq!(mv, Some(2), "fixture is not a monkey saddle");
+    let l = topchart::chart::build_layout(&m, &t, &Default::default()).unwrap();
+    let dir = tempdir("monkey");
+    let input = dir.join("input.obj");
+    topchart::io::write_obj(&input, m.positions(), &m.face_indices()).unwrap();
+    let params = topchart::pipeline::LayoutParameters {
+        field: "file".into(),
+        laplacian: "clamped".into(),
+        a: 15.0,
+        b: 85.0,
+        bins: 30,
+        d: 3.0,
+        persistence: 0.0,
+    };
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    topchart::pipeline::write_layout_outputs(&out, &m, &t, &l, &params, 0.0).unwrap();
+    let r = layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
+    let saddles: u32 = t.critical_points.iter().map(|c| c.multiplicity).sum();
+    assert!(saddles >= 2);
+    assert_eq!(r.octagons, r.saddles);
+}

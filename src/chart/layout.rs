@@ -344,14 +344,47 @@ pub fn build_layout(
     opts: &LayoutOptions,
 ) -> Result<Layout, LayoutError> {
     let t0 = std::time::Instant::now();
-    for n in &topo.reeb.nodes {
-        if n.kind == CriticalKind::Saddle && n.multiplicity > 1 {
-            return Err(LayoutError::MultiSaddle {
-                vertex: n.vertex,
-                m: n.multiplicity,
-            });
+    // Saddles of multiplicity m > 1 are first unfolded into m simple ones (new vertices on
+    // existing edges, so the first vertices stay the input's), and the topology recomputed.
+    let unfolded;
+    let (mesh, topo) = if topo
+        .reeb
+        .nodes
+        .iter()
+        .any(|n| n.kind == CriticalKind::Saddle && n.multiplicity > 1)
+    {
+        let mut m2 = mesh.clone();
+        let mut f = topo.function.values.clone();
+        crate::topology::unfold::unfold_multi_saddles(&mut m2, &mut f)
+            .map_err(|e| fail(format!("unfolding saddles: {e}")))?;
+        let function = crate::field::SimpleFunction::new(&f);
+        let critical_points = crate::topology::critical::critical_points(&m2, &function);
+        let reeb = crate::topology::ReebGraph::compute(&m2, &function)
+            .map_err(|e| fail(format!("Reeb graph after unfolding saddles: {e}")))?;
+        for n in &reeb.nodes {
+            if n.kind == CriticalKind::Saddle && n.multiplicity > 1 {
+                return Err(LayoutError::MultiSaddle {
+                    vertex: n.vertex,
+                    m: n.multiplicity,
+                });
+            }
         }
-    }
+        unfolded = (
+            m2,
+            Topology {
+                field: topo.field.clone(),
+                function,
+                simplification: topo.simplification.clone(),
+                critical_points,
+                reeb,
+                field_seconds: topo.field_seconds,
+                reeb_seconds: topo.reeb_seconds,
+            },
+        );
+        (&unfolded.0, &unfolded.1)
+    } else {
+        (mesh, topo)
+    };
     let mut m = mesh.clone();
     m.set_attribute(F, topo.function.values.clone())
         .ok_or_else(|| fail("function length"))?;
