@@ -156,7 +156,10 @@ impl Builder {
 
     /// Barriers: every flow/spoke curve and every saddle, minus `allow` vertices.
     fn barriers(&self, allow: &[VertexId]) -> FlowOptions {
-        let mut o = FlowOptions::default();
+        let mut o = FlowOptions {
+            max_steps: 1_000_000,
+            ..FlowOptions::default()
+        };
         for ch in &self.curves.chains {
             if ch.kind == CurveKind::Flow || ch.kind == CurveKind::Spoke {
                 for w in ch.vertices.windows(2) {
