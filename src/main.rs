@@ -257,20 +257,14 @@ fn info(mesh: &str, json: bool) -> Result<ExitCode, Error> {
 }
 
 fn field(run: &RunArgs, args: &FieldArgs) -> Result<ExitCode, Error> {
-    let (mesh, out, force, largest, json) = (
-        run.mesh.as_str(),
-        run.output.as_path(),
-        run.force,
-        run.largest_component,
-        run.json,
-    );
+    let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
     let cfg = field_config(args)?;
-    let input = pipeline::load(mesh, largest)?;
+    let input = pipeline::load(mesh, run.largest_component)?;
     let topo = pipeline::topology(&input.mesh, &cfg)?;
-    pipeline::prepare_output_dir(out, &["field.ply", "reeb.json"], force)?;
+    pipeline::prepare_output_dir(out, &["field.ply", "reeb.json"], run.force)?;
     pipeline::write_field_outputs(out, &input.mesh, &topo)?;
     let (nmin, nmax, nsad) = critical::count(&topo.critical_points);
-    if json {
+    if run.json {
         let v = serde_json::json!({
             "vertices": input.mesh.vertex_count(),
             "genus": (2 - input.mesh.euler_characteristic()) / 2,
@@ -342,20 +336,14 @@ fn layout_options(a: &LayoutArgs) -> Result<topchart::chart::LayoutOptions, Erro
 }
 
 fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCode, Error> {
-    let (mesh, out, force, largest, json) = (
-        run.mesh.as_str(),
-        run.output.as_path(),
-        run.force,
-        run.largest_component,
-        run.json,
-    );
+    let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
     let t0 = std::time::Instant::now();
     let cfg = field_config(fargs)?;
     let lopts = layout_options(largs)?;
-    let input = pipeline::load(mesh, largest)?;
+    let input = pipeline::load(mesh, run.largest_component)?;
     let topo = pipeline::topology(&input.mesh, &cfg)?;
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
-    pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], force)?;
+    pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
     let params = pipeline::LayoutParameters {
         field: topo.field.name.clone(),
         laplacian: fargs.laplacian_name(),
@@ -375,7 +363,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
         .filter(|c| c.kind == topchart::chart::ChartKind::Quad)
         .count();
     let octagons = layout.charts.len() - quads;
-    if json {
+    if run.json {
         let v = serde_json::json!({
             "charts": layout.charts.len(), "quads": quads, "octagons": octagons,
             "refined_vertices": layout.mesh.vertex_count(),

@@ -264,11 +264,13 @@ impl Builder {
         s
     }
 
-    /// A vertex on contour `c` at arc length `t` (mod length): the nearest chain vertex if it
-    /// is close (within a quarter of the edge), else a new vertex splitting the contour edge.
-    fn point_on_contour(&mut self, c: usize, t: f64) -> Result<VertexId, LayoutError> {
-        let vs = self.contour_vertices(c).to_vec();
-        let s = self.arclength(&vs);
+    /// Where arc length `t` (mod length) falls on contour `c`: an existing chain vertex if it is
+    /// close (within a quarter of the edge) and was made by the contour (input vertices on a
+    /// contour were snapped onto it and are a little off its level), else a point of the
+    /// contour edge `a–b` at parameter `u` (kept within `[0.2, 0.8]`).
+    fn contour_spot(&self, c: usize, t: f64) -> Result<(VertexId, VertexId, f64), VertexId> {
+        let vs = self.contour_vertices(c);
+        let s = self.arclength(vs);
         let len = s[vs.len()];
         let t = t.rem_euclid(len.max(f64::MIN_POSITIVE));
         let i = s
@@ -278,16 +280,23 @@ impl Builder {
         let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
         let el = s[i + 1] - s[i];
         let u = if el > 0.0 { (t - s[i]) / el } else { 0.0 };
-        // Input vertices on a contour were snapped onto it and are not exactly on its level:
-        // corners are only placed on vertices the contour created (or new ones).
         let n0 = self.mesh.input_vertex_count();
         if u < 0.25 && a.idx() >= n0 {
-            return Ok(a);
+            return Err(a);
         }
         if u > 0.75 && b.idx() >= n0 {
-            return Ok(b);
+            return Err(b);
         }
-        let u = u.clamp(0.2, 0.8);
+        Ok((a, b, u.clamp(0.2, 0.8)))
+    }
+
+    /// A vertex on contour `c` at arc length `t` (see [`Builder::contour_spot`]), splitting the
+    /// contour edge when needed.
+    fn point_on_contour(&mut self, c: usize, t: f64) -> Result<VertexId, LayoutError> {
+        let (a, b, u) = match self.contour_spot(c, t) {
+            Err(v) => return Ok(v),
+            Ok(x) => x,
+        };
         let h = self
             .mesh
             .find_halfedge(a, b)
@@ -300,28 +309,15 @@ impl Builder {
         Ok(m)
     }
 
-    /// The surface point on contour `c` at arc length `t`, without inserting it.
+    /// The surface point [`Builder::point_on_contour`] would insert, without inserting it.
     fn contour_point(&self, c: usize, t: f64) -> Option<SurfacePoint> {
-        let vs = self.contour_vertices(c);
-        let s = self.arclength(vs);
-        let len = s[vs.len()];
-        let t = t.rem_euclid(len.max(f64::MIN_POSITIVE));
-        let i = s
-            .partition_point(|&x| x <= t)
-            .saturating_sub(1)
-            .min(vs.len() - 1);
-        let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
-        let el = s[i + 1] - s[i];
-        let u = if el > 0.0 { (t - s[i]) / el } else { 0.0 };
-        if u < 0.25 {
-            return Some(SurfacePoint::Vertex(a));
+        match self.contour_spot(c, t) {
+            Err(v) => Some(SurfacePoint::Vertex(v)),
+            Ok((a, b, u)) => self
+                .mesh
+                .find_halfedge(a, b)
+                .map(|h| SurfacePoint::Edge(h, u)),
         }
-        if u > 0.75 {
-            return Some(SurfacePoint::Vertex(b));
-        }
-        self.mesh
-            .find_halfedge(a, b)
-            .map(|h| SurfacePoint::Edge(h, u))
     }
 
     /// Arc-length position of vertex `v` on contour `c`.
