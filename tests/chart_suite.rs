@@ -212,7 +212,7 @@ fn checked_layouts_all_configs() {
     }
     println!("{} of {n} failed", bad.len());
     assert!(
-        n - bad.len() >= 125,
+        n - bad.len() >= 137,
         "{} of {n} passed; failures: {bad:?}",
         n - bad.len()
     );
