@@ -212,7 +212,7 @@ fn checked_layouts_all_configs() {
     }
     println!("{} of {n} failed", bad.len());
     assert!(
-        n - bad.len() >= 137,
+        n - bad.len() >= 139,
         "{} of {n} passed; failures: {bad:?}",
         n - bad.len()
     );

@@ -908,7 +908,45 @@ impl Ctx<'_> {
     }
 
     /// All admissible strictly monotone moves from `cur`.
+    /// Whether `p` lies on a `no_along` edge (or is an endpoint of one).
+    fn on_no_along(&self, p: SurfacePoint) -> bool {
+        let na = &self.opts.no_along;
+        match p {
+            SurfacePoint::Vertex(v) => self
+                .vertex_edges(v)
+                .iter()
+                .any(|&(h, _)| na.contains_halfedge(self.mesh, h)),
+            SurfacePoint::Edge(h, _) => na.contains_halfedge(self.mesh, h),
+            SurfacePoint::Face(..) => false,
+        }
+    }
+
     fn candidates(&self, cur: SurfacePoint, g_cur: f64, via: FaceId, out: &mut Vec<Cand>) {
+        let first = out.len();
+        self.candidates_unfiltered(cur, g_cur, via, out);
+        // A path on a `no_along` curve (crossing a contour) must leave it: no move from one
+        // point of such a curve to another, which could creep along it where its level is
+        // only approximately constant.
+        if !self.opts.no_along.is_empty() && self.on_no_along(cur) {
+            let mut i = first;
+            while i < out.len() {
+                let t = out[i].target;
+                if self.on_no_along(t) && !self.is_stop_point(t) {
+                    out.swap_remove(i);
+                } else {
+                    i += 1;
+                }
+            }
+        }
+    }
+
+    fn candidates_unfiltered(
+        &self,
+        cur: SurfacePoint,
+        g_cur: f64,
+        via: FaceId,
+        out: &mut Vec<Cand>,
+    ) {
         let m = self.mesh;
         let p3 = cur.position(m);
         match cur {
