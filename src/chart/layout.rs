@@ -608,6 +608,12 @@ pub fn build_layout(
         .iter()
         .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
         .collect();
+    if let Some(&n) = cap_nodes.iter().find(|n| !cap_contour.contains_key(n)) {
+        return Err(fail(format!(
+            "extremum at vertex {} has no contour around it",
+            reeb.nodes[n].vertex
+        )));
+    }
     let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
     // Points on each cap contour.
     let mut cap_points: BTreeMap<usize, Vec<VertexId>> = BTreeMap::new();
