@@ -233,12 +233,7 @@ fn chart_cli_writes_a_checked_layout() {
         ])
         .output()
         .unwrap();
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    assert_ok(&r, "run");
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     let report = layout_check::check_layout(&out, Some(std::path::Path::new("builtin:torus")))
         .unwrap_or_else(|e| panic!("{e}"));
@@ -251,16 +246,7 @@ fn chart_cli_writes_a_checked_layout() {
         vec!["--d", "-1"],
         vec!["--a", "0"],
     ] {
-        let bad = dir.join("bad");
-        let r = Command::new(bin())
-            .args(["chart", "builtin:torus", "-o"])
-            .arg(&bad)
-            .args(&args)
-            .output()
-            .unwrap();
-        assert_eq!(r.status.code(), Some(2), "{args:?}");
-        assert_eq!(String::from_utf8_lossy(&r.stderr).trim().lines().count(), 1);
-        assert!(!bad.exists());
+        assert_fails_cleanly(&["chart", "builtin:torus"], &dir.join("bad"), &args);
     }
 }
 

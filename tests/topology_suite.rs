@@ -277,12 +277,7 @@ fn field_cli_writes_field_ply_and_reeb_json() {
         ])
         .output()
         .unwrap();
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    assert_ok(&r, "run");
     let reeb: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("reeb.json")).unwrap()).unwrap();
     assert_eq!(reeb["format"], "topchart-reeb");
@@ -333,12 +328,7 @@ fn field_cli_writes_field_ply_and_reeb_json() {
             .args(["--json"])
             .output()
             .unwrap();
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{spec}: {}",
-            String::from_utf8_lossy(&r.stderr)
-        );
+        assert_ok(&r, &spec);
         let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
         assert_eq!(v["reeb_loops"], 1, "{spec}");
         assert_eq!(v["maxima"], 1, "{spec}");
@@ -352,15 +342,6 @@ fn field_cli_writes_field_ply_and_reeb_json() {
         vec!["--max", "5", "--min", "5"],
         vec!["--persistence", "2"],
     ] {
-        let r = Command::new(bin())
-            .args(["field", torus.to_str().unwrap(), "-o"])
-            .arg(dir.join("bad"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert_eq!(r.status.code(), Some(2), "{args:?}");
-        let e = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(e.trim().lines().count(), 1, "{args:?}: {e}");
-        assert!(!dir.join("bad").exists(), "{args:?}");
+        assert_fails_cleanly(&["field", torus.to_str().unwrap()], &dir.join("bad"), &args);
     }
 }

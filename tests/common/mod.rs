@@ -170,3 +170,29 @@ impl Rng {
         (self.next_u64() % n.max(1) as u64) as usize
     }
 }
+
+/// Asserts a command exited with code 0, showing its stderr otherwise.
+pub fn assert_ok(r: &std::process::Output, what: &str) {
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{what}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
+/// Runs `topchart ARGS... -o OUT EXTRA...` and asserts it fails with exit code 2, a single
+/// line on stderr, and no output directory.
+pub fn assert_fails_cleanly(args: &[&str], out: &std::path::Path, extra: &[&str]) {
+    let r = std::process::Command::new(bin())
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("run topchart");
+    assert_eq!(r.status.code(), Some(2), "{args:?} {extra:?}");
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(e.trim().lines().count(), 1, "{args:?} {extra:?}: {e}");
+    assert!(!out.exists(), "{args:?} {extra:?}: output written");
+}
