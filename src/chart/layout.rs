@@ -34,6 +34,9 @@ use crate::trace::flow::{
 use super::curves::{CurveKind, Curves};
 use super::regions::Regions;
 
+/// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
+pub const MIN_AREA: f64 = 1e-14;
+
 /// Name of the function attribute on the refined mesh.
 pub const F: &str = "f";
 
@@ -938,6 +941,21 @@ fn extract_charts(
     chart_seconds: f64,
     t_removal_seconds: f64,
 ) -> Result<Layout, LayoutError> {
+    // Embedding must not have made (numerically) degenerate triangles.
+    let (lo, hi) = mesh.bounding_box();
+    let diag2 = (0..3)
+        .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
+        .sum::<f64>();
+    if let Some(f) = mesh
+        .face_ids()
+        .find(|&f| !(mesh.face_area(f) > MIN_AREA * diag2))
+    {
+        return Err(fail(format!(
+            "embedding made a near-degenerate triangle (face {f}, area {:.3e} of the squared \
+             bounding-box diagonal)",
+            mesh.face_area(f) / diag2
+        )));
+    }
     let regions = Regions::compute(&mesh, curves);
     // Cut-degree of every vertex.
     let mut degree: HashMap<u32, u32> = HashMap::new();
