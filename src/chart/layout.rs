@@ -951,7 +951,7 @@ fn extract_charts(
         .find(|&f| !(mesh.face_area(f) > MIN_AREA * diag2))
     {
         return Err(fail(format!(
-            "embedding made a near-degenerate triangle (face {f}, area {:.3e} of the squared \
+            "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
              bounding-box diagonal)",
             mesh.face_area(f) / diag2
         )));
