@@ -83,8 +83,8 @@ pub fn load(spec: &str, largest_component: bool) -> Result<Input, Error> {
     if largest_component && let Some(s) = TriMesh::largest_component(&soup) {
         soup = s;
     }
-    let (stats, _) = soup_stats(&soup);
-    let (mesh, info) = TriMesh::from_soup(&soup)?;
+    let (stats, analysis) = soup_stats(&soup);
+    let (mesh, info) = TriMesh::from_analysis(&soup, &analysis, Default::default())?;
     Ok(Input { mesh, info, stats })
 }
 

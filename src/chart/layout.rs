@@ -229,10 +229,9 @@ impl Builder {
         opts: &FlowOptions,
         kind: CurveKind,
     ) -> Result<Vec<VertexId>, LayoutError> {
-        let f = self.f().to_vec();
         let path = trace_flow(
             &self.mesh,
-            &f,
+            self.f(),
             SurfacePoint::Vertex(start),
             dir,
             stops,
@@ -704,14 +703,14 @@ pub fn build_layout(
             }
         }
         gaps.sort_by(|x, y| y.0.total_cmp(&x.0));
-        let f = b.f().to_vec();
+        let f = b.f();
         let stops = b.contour_stops(&all_cap_contours);
         let o = b.barriers(&[]);
         gaps.iter()
             .take(8)
             .map(|&(_, tc)| {
                 let dest = b.contour_point(c, tc).and_then(|p| {
-                    trace_flow(&b.mesh, &f, p, dir_out(node), &stops, &o)
+                    trace_flow(&b.mesh, f, p, dir_out(node), &stops, &o)
                         .ok()
                         .and_then(|path| match path.end {
                             FlowEnd::Stop(q) => cap_of_point(b, q),

@@ -696,7 +696,23 @@ impl TriMesh {
         soup: &TriangleSoup,
         opts: BuildOptions,
     ) -> Result<(TriMesh, BuildInfo), InvalidMesh> {
-        let an = analyze(soup);
+        Self::from_analysis(soup, &analyze(soup), opts)
+    }
+
+    /// [`TriMesh::from_soup_with`] reusing an [`analyze`] result of the same soup (e.g. the one
+    /// [`super::stats::soup_stats`] made), so the soup is not analysed twice.
+    pub fn from_analysis(
+        soup: &TriangleSoup,
+        an: &SoupAnalysis,
+        opts: BuildOptions,
+    ) -> Result<(TriMesh, BuildInfo), InvalidMesh> {
+        if an.defects.is_empty()
+            && (an.usable.len() != soup.triangles.len()
+                || an.twins.len() != 3 * soup.triangles.len())
+        {
+            // Not this soup's analysis: analyse it properly rather than trust it.
+            return Self::from_analysis(soup, &analyze(soup), opts);
+        }
         let mut defects: Vec<Defect> = an
             .defects
             .iter()
@@ -713,7 +729,7 @@ impl TriMesh {
                 others: defects,
             });
         }
-        Ok(Self::assemble(soup, &an))
+        Ok(Self::assemble(soup, an))
     }
 
     /// Builds from an analysis without defects (besides those the options allow).
