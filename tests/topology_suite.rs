@@ -268,15 +268,18 @@ fn field_cli_writes_field_ply_and_reeb_json() {
     let dir = tempdir("field-cli");
     let torus = meshes_dir().join("torus.obj");
     let out = dir.join("torus");
-    let r = Command::new(bin())
-        .args([
-            "field",
-            torus.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let run_field = || {
+        Command::new(bin())
+            .args([
+                "field",
+                torus.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
+    let r = run_field();
     assert_ok(&r, "run");
     let reeb: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("reeb.json")).unwrap()).unwrap();
@@ -292,15 +295,7 @@ fn field_cli_writes_field_ply_and_reeb_json() {
     assert_eq!(arc.len(), 2304);
     assert!(f.iter().all(|x| (0.0..=1.0).contains(x)));
     // Refuses to overwrite without --force, and writes nothing new.
-    let again = Command::new(bin())
-        .args([
-            "field",
-            torus.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let again = run_field();
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
 
