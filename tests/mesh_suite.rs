@@ -120,10 +120,9 @@ fn long_random_split_sequence_on_a_real_mesh() {
                     m.split_face(f, w).unwrap();
                 }
             }
-            if step % 100 == 0 {
-                m.validate()
-                    .unwrap_or_else(|e| panic!("{file} step {step}: {e}"));
-            }
+            // After every edit.
+            m.validate()
+                .unwrap_or_else(|e| panic!("{file} step {step}: {e}"));
         }
         m.validate().unwrap();
         assert_eq!(m.euler_characteristic(), chi);

@@ -138,9 +138,8 @@ fn random_split_sequence_keeps_invariants() {
                 m.split_face(f, bary).unwrap();
             }
         }
-        if step % 50 == 0 {
-            m.validate().unwrap();
-        }
+        // After every edit, as the issue asks.
+        m.validate().unwrap_or_else(|e| panic!("step {step}: {e}"));
     }
     m.validate().unwrap();
     assert_eq!(m.euler_characteristic(), 2);
