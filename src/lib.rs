@@ -9,6 +9,10 @@
 //! 2. [`io`]: OBJ, OFF, PLY and STL readers; OBJ and PLY writers.
 //! 3. [`field`]: Laplacians, sparse solvers and guiding fields.
 //! 4. [`topology`]: critical points and the Reeb graph.
+//! 5. [`trace`]: contours and flow paths embedded as mesh edges.
+//! 6. [`chart`]: the layout of 4- and 8-sided charts.
+//! 7. [`quad`]: the conforming quad mesh.
+//! 8. [`pipeline`]: the stages glued together and their output files.
 //!
 //! See `ARCHITECTURE.md` for the full picture.
 #![warn(missing_docs)]
@@ -22,5 +26,6 @@ pub mod field;
 pub mod io;
 pub mod mesh;
 pub mod pipeline;
+pub mod quad;
 pub mod topology;
 pub mod trace;

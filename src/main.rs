@@ -68,6 +68,40 @@ enum Command {
         #[command(flatten)]
         layout: LayoutArgs,
     },
+    /// The whole pipeline: field, layout and a conforming pure-quad mesh.
+    ///
+    /// Writes DIR/charts.ply and DIR/layout.json (as `chart`, plus every chart's integer
+    /// rectangle), DIR/quads.obj and DIR/quads.ply (face property `chart`).
+    Remesh {
+        #[command(flatten)]
+        run: RunArgs,
+        #[command(flatten)]
+        field: FieldArgs,
+        #[command(flatten)]
+        layout: LayoutArgs,
+        #[command(flatten)]
+        quad: QuadArgs,
+    },
+}
+
+#[derive(Args, Clone, Debug)]
+struct QuadArgs {
+    /// Target quad edge length in model units (every chain of opposite sides gets
+    /// round(mean length / L) intervals, at least 1).
+    #[arg(long, value_name = "L", conflicts_with = "quads")]
+    edge_length: Option<f64>,
+    /// Aim at about N quads (the edge length is searched). Default: 3000.
+    #[arg(long, value_name = "N")]
+    quads: Option<usize>,
+    /// Steps of tangential relaxation reprojected onto the input surface (layout corners
+    /// stay where they are).
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    smooth: usize,
+    /// Keep the raw grid of the chart maps: do not repair poorly shaped quads (by default,
+    /// non-corner vertices of quads with scaled Jacobian below 0.3 are moved on the surface
+    /// to raise it).
+    #[arg(long)]
+    no_repair: bool,
 }
 
 /// Input and output of the commands that run the pipeline.
@@ -396,6 +430,135 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     Ok(ExitCode::SUCCESS)
 }
 
+fn quad_options(a: &QuadArgs) -> Result<topchart::quad::QuadOptions, Error> {
+    use topchart::quad::{Density, QuadError, QuadOptions};
+    let density = match (a.edge_length, a.quads) {
+        (Some(l), _) => {
+            if !(l > 0.0 && l.is_finite()) {
+                return Err(Error::Quad(QuadError::Option(format!(
+                    "--edge-length {l} must be a positive number"
+                ))));
+            }
+            Density::EdgeLength(l)
+        }
+        (None, Some(0)) => {
+            return Err(Error::Quad(QuadError::Option(
+                "--quads 0 must be at least 1".into(),
+            )));
+        }
+        (None, Some(n)) => Density::Quads(n),
+        (None, None) => Density::default(),
+    };
+    Ok(QuadOptions {
+        density,
+        smooth: a.smooth,
+        untangle: !a.no_repair,
+    })
+}
+
+fn remesh(
+    run: &RunArgs,
+    fargs: &FieldArgs,
+    largs: &LayoutArgs,
+    qargs: &QuadArgs,
+) -> Result<ExitCode, Error> {
+    use topchart::chart::ChartKind;
+    let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
+    let t0 = std::time::Instant::now();
+    let cfg = field_config(fargs)?;
+    let lopts = layout_options(largs)?;
+    let qopts = quad_options(qargs)?;
+    let input = pipeline::load(mesh, run.largest_component)?;
+    let topo = pipeline::topology(&input.mesh, &cfg)?;
+    let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
+    let quad = topchart::quad::quadrangulate(&layout, &qopts)?;
+    let quality = topchart::quad::quad_quality(&quad.mesh);
+    pipeline::prepare_output_dir(
+        out,
+        &["charts.ply", "layout.json", "quads.obj", "quads.ply"],
+        run.force,
+    )?;
+    let params = pipeline::LayoutParameters {
+        field: topo.field.name.clone(),
+        laplacian: fargs.laplacian_name(),
+        a: lopts.contours.a,
+        b: lopts.contours.b,
+        bins: lopts.contours.bins,
+        d: lopts.d,
+        persistence: cfg
+            .persistence
+            .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
+    };
+    let t_write = std::time::Instant::now();
+    pipeline::write_quad_outputs(out, &quad)?;
+    let total_before_layout = t0.elapsed().as_secs_f64();
+    pipeline::write_layout_outputs_with(
+        out,
+        &input.mesh,
+        &topo,
+        &layout,
+        &params,
+        Some(&quad),
+        total_before_layout,
+    )?;
+    let write_s = t_write.elapsed().as_secs_f64();
+    let total = t0.elapsed().as_secs_f64();
+    let octagons = layout
+        .charts
+        .iter()
+        .filter(|c| c.kind == ChartKind::Octagon)
+        .count();
+    let quads_k = layout.charts.len() - octagons;
+    if run.json {
+        let v = serde_json::json!({
+            "charts": layout.charts.len(), "quad_charts": quads_k, "octagons": octagons,
+            "quads": quad.mesh.quads.len(), "vertices": quad.mesh.positions.len(),
+            "edge_length": quad.edge_length,
+            "quality": quality,
+            "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
+                "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
+                "quad": quad.seconds, "write": write_s, "total": total},
+            "output": out.display().to_string(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!(
+            "{mesh}: {} charts ({quads_k} quads, {octagons} octagons) -> {} quads, {} vertices \
+             ({} irregular), edge length {:.4}",
+            layout.charts.len(),
+            quad.mesh.quads.len(),
+            quad.mesh.positions.len(),
+            quality.irregular_vertices,
+            quad.edge_length
+        );
+        println!(
+            "quality: |angle - 90| mean {:.1} deg, 95% {:.1} deg; min scaled Jacobian {:.3}",
+            quality.mean_angle_deviation_deg,
+            quality.p95_angle_deviation_deg,
+            quality.min_scaled_jacobian
+        );
+        println!(
+            "time: field {:.3} s, Reeb {:.3} s, charts {:.3} s, T-junctions {:.3} s, quads {:.3} s, \
+             write {:.3} s, total {:.3} s",
+            topo.field_seconds,
+            topo.reeb_seconds,
+            layout.chart_seconds,
+            layout.t_removal_seconds,
+            quad.seconds,
+            write_s,
+            total
+        );
+        println!(
+            "wrote {}, {}, {} and {}",
+            out.join("quads.obj").display(),
+            out.join("quads.ply").display(),
+            out.join("charts.ply").display(),
+            out.join("layout.json").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Parses the command line; usage errors become one line on stderr (exit code 2).
 fn parse_cli() -> Result<Cli, ExitCode> {
     use clap::error::ErrorKind;
@@ -437,6 +600,12 @@ fn main() -> ExitCode {
             field: f,
             layout,
         } => chart(run, f, layout),
+        Command::Remesh {
+            run,
+            field: f,
+            layout,
+            quad,
+        } => remesh(run, f, layout, quad),
     };
     match result {
         Ok(code) => code,

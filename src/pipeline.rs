@@ -30,6 +30,9 @@ pub enum Error {
     /// The chartification failed.
     #[error("{0}")]
     Layout(#[from] crate::chart::LayoutError),
+    /// Quad meshing failed.
+    #[error("{0}")]
+    Quad(#[from] crate::quad::QuadError),
     /// An unknown `builtin:` shape.
     #[error("unknown built-in mesh '{0}' (known: {known})", known = shapes::BUILTIN_NAMES.join(", "))]
     UnknownBuiltin(String),
@@ -53,6 +56,7 @@ impl Error {
             Error::Io(_) | Error::Invalid(_) | Error::UnknownBuiltin(_) => true,
             Error::Field(e) => !matches!(e, FieldError::Solver(_)),
             Error::Reeb(_) | Error::Layout(_) => false,
+            Error::Quad(e) => matches!(e, crate::quad::QuadError::Option(_)),
             Error::OutputExists(_) | Error::OutputDir { .. } => true,
         }
     }
@@ -266,6 +270,17 @@ struct ChartJson {
     id: u32,
     kind: crate::chart::ChartKind,
     corners: Vec<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    grid: Option<GridJson>,
+}
+
+/// A chart's integer rectangle (written by `remesh`).
+#[derive(Serialize)]
+struct GridJson {
+    /// Width and height.
+    size: [u64; 2],
+    /// Integer position of every corner (in the order of `corners`).
+    corner_uv: Vec<[u64; 2]>,
 }
 
 /// Parameters recorded in `layout.json`.
@@ -296,6 +311,20 @@ pub fn write_layout_outputs(
     params: &LayoutParameters,
     total_seconds: f64,
 ) -> Result<(), Error> {
+    write_layout_outputs_with(dir, input, topo, layout, params, None, total_seconds)
+}
+
+/// [`write_layout_outputs`], adding every chart's integer rectangle (`grid`) and the quad
+/// meshing time when `quad` is given.
+pub fn write_layout_outputs_with(
+    dir: &Path,
+    input: &TriMesh,
+    topo: &Topology,
+    layout: &crate::chart::Layout,
+    params: &LayoutParameters,
+    quad: Option<&crate::quad::Quadrangulation>,
+    total_seconds: f64,
+) -> Result<(), Error> {
     let m = &layout.mesh;
     let faces = m.face_indices();
     let chart: Vec<i32> = layout.chart_of_face.iter().map(|&c| c as i32).collect();
@@ -313,7 +342,14 @@ pub fn write_layout_outputs(
             euler_characteristic: chi,
             genus: (2 - chi) / 2,
         },
-        parameters: serde_json::to_value(params).unwrap_or_default(),
+        parameters: {
+            let mut p = serde_json::to_value(params).unwrap_or_default();
+            if let Some(q) = quad {
+                p["edge_length"] = serde_json::json!(q.edge_length);
+                p["smooth"] = serde_json::json!(q.smooth);
+            }
+            p
+        },
         critical_points: topo
             .critical_points
             .iter()
@@ -332,22 +368,57 @@ pub fn write_layout_outputs(
         charts: layout
             .charts
             .iter()
-            .map(|c| ChartJson {
+            .enumerate()
+            .map(|(i, c)| ChartJson {
                 id: c.id,
                 kind: c.kind,
                 corners: c.corners.iter().map(|v| v.0).collect(),
+                grid: quad.and_then(|q| q.sides.charts.get(i)).map(|r| {
+                    // The rectangle's corners follow the chart's own corner order.
+                    let uv: std::collections::HashMap<u32, [u64; 2]> = r
+                        .corners
+                        .iter()
+                        .zip(&r.corner_uv)
+                        .map(|(v, p)| (v.0, *p))
+                        .collect();
+                    GridJson {
+                        size: r.size,
+                        corner_uv: c
+                            .corners
+                            .iter()
+                            .map(|v| uv.get(&v.0).copied().unwrap_or([0, 0]))
+                            .collect(),
+                    }
+                }),
             })
             .collect(),
-        timings_s: serde_json::json!({
-            "field": topo.field_seconds,
-            "reeb": topo.reeb_seconds,
-            "chart": layout.chart_seconds,
-            "t_removal": layout.t_removal_seconds,
-            "total": total_seconds,
-        }),
+        timings_s: {
+            let mut t = serde_json::json!({
+                "field": topo.field_seconds,
+                "reeb": topo.reeb_seconds,
+                "chart": layout.chart_seconds,
+                "t_removal": layout.t_removal_seconds,
+                "total": total_seconds,
+            });
+            if let Some(q) = quad {
+                t["quad"] = serde_json::json!(q.seconds);
+            }
+            t
+        },
     };
     let text = serde_json::to_string_pretty(&json).unwrap_or_default();
     crate::io::write_ply(&dir.join("charts.ply"), &out, Default::default())?;
     crate::io::write_text(&dir.join("layout.json"), &text)?;
+    Ok(())
+}
+
+/// Writes `quads.obj` (1-based, the input's orientation) and `quads.ply` (int face property
+/// `chart`).
+pub fn write_quad_outputs(dir: &Path, q: &crate::quad::Quadrangulation) -> Result<(), Error> {
+    let m = &q.mesh;
+    let chart: Vec<i32> = m.chart.iter().map(|&c| c as i32).collect();
+    let out = PlyOut::new(&m.positions, &m.quads).face_property("chart", PlyValues::I32(&chart));
+    crate::io::write_obj(&dir.join("quads.obj"), &m.positions, &m.quads)?;
+    crate::io::write_ply(&dir.join("quads.ply"), &out, Default::default())?;
     Ok(())
 }

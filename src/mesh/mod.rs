@@ -8,8 +8,10 @@
 //! - [`validate`]: the invariant checker used by tests after edits.
 //! - [`stats`]: the numbers `topchart info` prints.
 //! - [`surface_point`]: points on vertices, edges or faces.
+//! - [`bvh`]: closest points on a triangle set.
 
 pub mod build;
+pub mod bvh;
 pub mod edit;
 pub mod ids;
 pub mod shapes;

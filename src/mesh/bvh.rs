@@ -1,0 +1,322 @@
+//! Closest-point queries on a triangle set: a bounding-volume hierarchy (axis-aligned boxes,
+//! median splits along the longest axis, up to [`LEAF_SIZE`] triangles per leaf) and the exact
+//! point-to-triangle distance (Ericson, *Real-Time Collision Detection*, §5.1.5).
+//!
+//! Used to reproject smoothed quad vertices onto the input surface and to measure Hausdorff
+//! distances.
+
+use super::trimesh::{add, dot, scale, sub};
+
+/// Triangles per leaf.
+pub const LEAF_SIZE: usize = 4;
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Leaf: first triangle in `order`; inner: left child (right child is `left + 1`).
+    start: u32,
+    /// Leaf: number of triangles; inner: 0.
+    count: u32,
+}
+
+/// The closest point of a query.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Closest {
+    /// Index of the triangle.
+    pub triangle: usize,
+    /// The closest point.
+    pub point: [f64; 3],
+    /// Squared distance to the query.
+    pub distance_squared: f64,
+}
+
+/// A bounding-volume hierarchy over triangles for closest-point queries.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+    tris: Vec<[[f64; 3]; 3]>,
+}
+
+fn box_of(t: &[[f64; 3]; 3]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = t[0];
+    let mut hi = t[0];
+    for p in &t[1..] {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
+fn box_distance_squared(lo: &[f64; 3], hi: &[f64; 3], p: &[f64; 3]) -> f64 {
+    let mut d = 0.0;
+    for k in 0..3 {
+        let e = (lo[k] - p[k]).max(0.0).max(p[k] - hi[k]);
+        d += e * e;
+    }
+    d
+}
+
+impl Bvh {
+    /// Builds the hierarchy over triangles given by vertex positions and index triples.
+    /// Triangles with an index out of range are skipped.
+    pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
+        let tris: Vec<[[f64; 3]; 3]> = triangles
+            .iter()
+            .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
+            .map(|t| t.map(|i| positions[i as usize]))
+            .collect();
+        let centroids: Vec<[f64; 3]> = tris
+            .iter()
+            .map(|t| scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0))
+            .collect();
+        let mut order: Vec<u32> = (0..tris.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
+        nodes.push(Node {
+            lo: [0.0; 3],
+            hi: [0.0; 3],
+            start: 0,
+            count: 0,
+        });
+        // Iterative build: (node index, start, end).
+        let mut stack = vec![(0usize, 0usize, tris.len())];
+        while let Some((ni, s, e)) = stack.pop() {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for &t in &order[s..e] {
+                let (a, b) = box_of(&tris[t as usize]);
+                for k in 0..3 {
+                    lo[k] = lo[k].min(a[k]);
+                    hi[k] = hi[k].max(b[k]);
+                }
+            }
+            nodes[ni].lo = lo;
+            nodes[ni].hi = hi;
+            if e - s <= LEAF_SIZE {
+                nodes[ni].start = s as u32;
+                nodes[ni].count = (e - s) as u32;
+                continue;
+            }
+            let ext = sub(hi, lo);
+            let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
+                0
+            } else if ext[1] >= ext[2] {
+                1
+            } else {
+                2
+            };
+            let mid = s + (e - s) / 2;
+            order[s..e].select_nth_unstable_by(mid - s, |&a, &b| {
+                centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+            });
+            let left = nodes.len();
+            for _ in 0..2 {
+                nodes.push(Node {
+                    lo: [0.0; 3],
+                    hi: [0.0; 3],
+                    start: 0,
+                    count: 0,
+                });
+            }
+            nodes[ni].start = left as u32;
+            nodes[ni].count = 0;
+            stack.push((left, s, mid));
+            stack.push((left + 1, mid, e));
+        }
+        Self { nodes, order, tris }
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Whether there are no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// The closest point on the triangles to `p` (`None` when there are no triangles).
+    pub fn closest(&self, p: [f64; 3]) -> Option<Closest> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let mut best = Closest {
+            triangle: 0,
+            point: self.tris[0][0],
+            distance_squared: f64::INFINITY,
+        };
+        let mut stack: Vec<(u32, f64)> = vec![(0, 0.0)];
+        while let Some((ni, dmin)) = stack.pop() {
+            if dmin >= best.distance_squared {
+                continue;
+            }
+            let n = self.nodes[ni as usize];
+            if n.count > 0 {
+                for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
+                    let q = closest_point_on_triangle(p, &self.tris[t as usize]);
+                    let d = sub(q, p);
+                    let d2 = dot(d, d);
+                    if d2 < best.distance_squared {
+                        best = Closest {
+                            triangle: t as usize,
+                            point: q,
+                            distance_squared: d2,
+                        };
+                    }
+                }
+            } else {
+                let (l, r) = (n.start, n.start + 1);
+                let dl = box_distance_squared(
+                    &self.nodes[l as usize].lo,
+                    &self.nodes[l as usize].hi,
+                    &p,
+                );
+                let dr = box_distance_squared(
+                    &self.nodes[r as usize].lo,
+                    &self.nodes[r as usize].hi,
+                    &p,
+                );
+                // Visit the nearer child first (pushed last).
+                if dl < dr {
+                    stack.push((r, dr));
+                    stack.push((l, dl));
+                } else {
+                    stack.push((l, dl));
+                    stack.push((r, dr));
+                }
+            }
+        }
+        Some(best)
+    }
+}
+
+/// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
+pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
+    let [a, b, c] = *t;
+    let ab = sub(b, a);
+    let ac = sub(c, a);
+    let ap = sub(p, a);
+    let d1 = dot(ab, ap);
+    let d2 = dot(ac, ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = sub(p, b);
+    let d3 = dot(ab, bp);
+    let d4 = dot(ac, bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let den = d1 - d3;
+        let v = if den > 0.0 { d1 / den } else { 0.0 };
+        return add(a, scale(ab, v));
+    }
+    let cp = sub(p, c);
+    let d5 = dot(ab, cp);
+    let d6 = dot(ac, cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let den = d2 - d6;
+        let w = if den > 0.0 { d2 / den } else { 0.0 };
+        return add(a, scale(ac, w));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let den = (d4 - d3) + (d5 - d6);
+        let w = if den > 0.0 { (d4 - d3) / den } else { 0.0 };
+        return add(b, scale(sub(c, b), w));
+    }
+    let den = va + vb + vc;
+    if !(den > 0.0) {
+        // Degenerate triangle: the best of its three edges.
+        let mut best = a;
+        let mut bd = f64::INFINITY;
+        for (u, v) in [(a, b), (b, c), (c, a)] {
+            let e = sub(v, u);
+            let ee = dot(e, e);
+            let s = if ee > 0.0 {
+                (dot(sub(p, u), e) / ee).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let q = add(u, scale(e, s));
+            let d = sub(q, p);
+            if dot(d, d) < bd {
+                bd = dot(d, d);
+                best = q;
+            }
+        }
+        return best;
+    }
+    let v = vb / den;
+    let w = vc / den;
+    add(a, add(scale(ab, v), scale(ac, w)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(p: [f64; 3], tris: &[[[f64; 3]; 3]]) -> f64 {
+        tris.iter()
+            .map(|t| {
+                let q = closest_point_on_triangle(p, t);
+                dot(sub(q, p), sub(q, p))
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn closest_point_regions() {
+        let t = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        assert_eq!(
+            closest_point_on_triangle([0.2, 0.2, 5.0], &t),
+            [0.2, 0.2, 0.0]
+        );
+        assert_eq!(closest_point_on_triangle([-1.0, -1.0, 0.0], &t), t[0]);
+        assert_eq!(closest_point_on_triangle([2.0, -0.1, 0.0], &t), t[1]);
+        let q = closest_point_on_triangle([1.0, 1.0, 0.0], &t);
+        assert!((q[0] - 0.5).abs() < 1e-12 && (q[1] - 0.5).abs() < 1e-12);
+        let q = closest_point_on_triangle([0.5, -3.0, 1.0], &t);
+        assert_eq!(q, [0.5, 0.0, 0.0]);
+        // Degenerate (collinear) triangle.
+        let d = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        assert_eq!(
+            closest_point_on_triangle([1.5, 1.0, 0.0], &d),
+            [1.5, 0.0, 0.0]
+        );
+    }
+
+    #[test]
+    fn bvh_matches_brute_force() {
+        let s = crate::mesh::shapes::icosphere(3);
+        let tris: Vec<[u32; 3]> = s.triangles.clone();
+        let bvh = Bvh::new(&s.positions, &tris);
+        let all: Vec<[[f64; 3]; 3]> = tris
+            .iter()
+            .map(|t| t.map(|i| s.positions[i as usize]))
+            .collect();
+        let mut x = 12345u64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        for _ in 0..300 {
+            let p = [rnd(), rnd(), rnd()];
+            let c = bvh.closest(p).unwrap();
+            assert!((c.distance_squared - brute(p, &all)).abs() < 1e-12);
+        }
+        assert!(Bvh::new(&[], &[]).closest([0.0; 3]).is_none());
+    }
+}

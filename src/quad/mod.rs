@@ -1,0 +1,189 @@
+//! Quad meshing from a layout (paper §5): every chart is mapped to an integer rectangle, the
+//! rectangles' side counts are chosen so that neighbours agree, and the integer grid of every
+//! chart is mapped back onto the surface.
+//!
+//! - [`sides`]: the layout's sides (corner-to-corner boundary pieces, each shared by two
+//!   charts), their pairing inside each chart's rectangle, the chains of paired sides and one
+//!   subdivision count per chain.
+//! - [`map`]: the harmonic map of one chart onto its rectangle, guaranteed to be a bijection,
+//!   and the surface points of its interior grid points.
+//! - [`extract`]: the conforming quad mesh (shared sides sampled once).
+//! - [`smooth`]: optional tangential relaxation reprojected onto the input surface.
+//! - [`quality`]: quad-mesh checks and statistics (topology, angles, scaled Jacobians).
+//!
+//! With no T-junctions, every side is paired with exactly one other side in each of its two
+//! charts, so sides fall into independent chains; one integer per chain (the rounded mean
+//! length over the target edge length, at least 1) is optimal and no integer program is
+//! needed.
+
+pub mod extract;
+pub mod map;
+pub mod quality;
+pub mod sides;
+pub mod smooth;
+
+use std::time::Instant;
+
+use crate::chart::Layout;
+
+pub use extract::QuadMesh;
+pub use quality::{QuadQuality, QuadTopology, quad_quality, quad_topology};
+pub use sides::{ChartRect, SideLayout};
+
+/// Default number of quads aimed at when neither an edge length nor a count is given.
+pub const DEFAULT_QUADS: usize = 3000;
+
+/// Largest quad mesh we agree to build.
+pub const MAX_QUADS: u64 = 50_000_000;
+
+/// How dense the quad mesh is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Density {
+    /// Target edge length in model units.
+    EdgeLength(f64),
+    /// Aim at about this many quads (the edge length is searched so the total lands as close
+    /// as the integer counts allow; within 10% whenever the layout's minimum allows it).
+    Quads(usize),
+}
+
+impl Default for Density {
+    /// [`DEFAULT_QUADS`] quads.
+    fn default() -> Self {
+        Density::Quads(DEFAULT_QUADS)
+    }
+}
+
+/// Options of the quad meshing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuadOptions {
+    /// Density (default: about [`DEFAULT_QUADS`] quads).
+    pub density: Density,
+    /// Tangential relaxation steps after extraction (default 0).
+    pub smooth: usize,
+    /// Repair poorly shaped quads by moving their non-corner vertices on the surface
+    /// ([`smooth::untangle`]; default on).
+    pub untangle: bool,
+}
+
+impl Default for QuadOptions {
+    fn default() -> Self {
+        Self {
+            density: Density::default(),
+            smooth: 0,
+            untangle: true,
+        }
+    }
+}
+
+/// Why quad meshing failed.
+#[derive(Debug, thiserror::Error)]
+pub enum QuadError {
+    /// An option is out of range.
+    #[error("{0}")]
+    Option(String),
+    /// The layout violates an invariant quad meshing relies on (a bug upstream).
+    #[error("layout is not quad-meshable: {0}")]
+    Layout(String),
+    /// A chart could not be mapped bijectively onto its rectangle.
+    #[error(
+        "chart {chart}: map onto its rectangle folds ({flipped} flipped triangles) even with uniform weights"
+    )]
+    Folded {
+        /// The chart.
+        chart: u32,
+        /// Triangles with non-positive area in the map.
+        flipped: usize,
+    },
+    /// The requested density would make too many quads.
+    #[error(
+        "the requested density would make {quads} quads (more than {max}); use a larger --edge-length or a smaller --quads"
+    )]
+    TooMany {
+        /// Quads it would make.
+        quads: u64,
+        /// The limit ([`MAX_QUADS`]).
+        max: u64,
+    },
+    /// A linear solve failed.
+    #[error("chart {chart}: {message}")]
+    Solve {
+        /// The chart.
+        chart: u32,
+        /// What failed.
+        message: String,
+    },
+}
+
+/// The result of [`quadrangulate`].
+#[derive(Clone, Debug)]
+pub struct Quadrangulation {
+    /// The quad mesh.
+    pub mesh: QuadMesh,
+    /// Sides, chains, counts and every chart's rectangle.
+    pub sides: SideLayout,
+    /// The edge length the counts were rounded against.
+    pub edge_length: f64,
+    /// Charts whose map needed the uniform-weight fallback.
+    pub uniform_fallbacks: usize,
+    /// Interior edges split so no edge joins two points of one rectangle side.
+    pub split_edges: usize,
+    /// Vertices moved by the repair of poorly shaped quads.
+    pub repaired: usize,
+    /// Relaxation steps run.
+    pub smooth: usize,
+    /// Seconds spent.
+    pub seconds: f64,
+}
+
+/// Turns a layout into a conforming quad mesh.
+pub fn quadrangulate(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulation, QuadError> {
+    let t0 = Instant::now();
+    let mut sides = SideLayout::new(layout)?;
+    let edge_length = match opts.density {
+        Density::EdgeLength(l) => {
+            if !(l > 0.0 && l.is_finite()) {
+                return Err(QuadError::Option(format!(
+                    "--edge-length {l} must be a positive number"
+                )));
+            }
+            l
+        }
+        Density::Quads(n) => {
+            if n == 0 {
+                return Err(QuadError::Option("--quads must be at least 1".into()));
+            }
+            sides.edge_length_for(n as u64)
+        }
+    };
+    sides.set_counts(edge_length);
+    let total = sides.total_quads();
+    if total > MAX_QUADS {
+        return Err(QuadError::TooMany {
+            quads: total,
+            max: MAX_QUADS,
+        });
+    }
+    let prep = map::prepare(layout, &sides)?;
+    let maps = map::map_all(&prep, &sides)?;
+    let uniform_fallbacks = maps.iter().filter(|m| m.uniform_fallback).count();
+    let split_edges = prep.split_edges;
+    let mut mesh = extract::extract(layout, &sides, &maps)?;
+    if opts.smooth > 0 {
+        smooth::smooth(&mut mesh, &prep.mesh, opts.smooth);
+    }
+    let repaired = if opts.untangle {
+        smooth::untangle(&mut mesh, &prep.mesh)
+    } else {
+        0
+    };
+    Ok(Quadrangulation {
+        mesh,
+        sides,
+        edge_length,
+        uniform_fallbacks,
+        split_edges,
+        smooth: opts.smooth,
+        repaired,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}

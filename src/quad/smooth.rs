@@ -1,0 +1,240 @@
+//! Tangential relaxation of the quad mesh, reprojected onto the input surface.
+//!
+//! Every step visits the vertices in order (Gauss–Seidel) and moves each one towards the mean
+//! of its neighbours, keeping only the component tangent to the surface there, then snaps it
+//! to the closest point of the surface. Layout corners never move; side points may leave their
+//! layout curve (that is what straightens the nearly flat corners a layout has, e.g. where a
+//! flow path meets a cap contour), but stay on the surface. A move is rejected when it would
+//! lower the smallest scaled Jacobian of the quads around the vertex below both its current
+//! value and [`GOOD_JACOBIAN`], so smoothing never inverts or degrades the worst element it touches.
+
+use crate::mesh::TriMesh;
+use crate::mesh::bvh::Bvh;
+use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
+
+use super::extract::{QuadMesh, VertexKind};
+
+/// Moves may lower the local smallest scaled Jacobian as long as it stays above this.
+pub const GOOD_JACOBIAN: f64 = 0.3;
+
+/// Smallest scaled Jacobian of quad `q` (corners against its Newell normal).
+pub fn quad_min_scaled_jacobian(p: &[[f64; 3]; 4]) -> f64 {
+    let mut nrm = [0.0; 3];
+    for i in 0..4 {
+        nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
+    }
+    let nl = norm(nrm);
+    if !(nl > 0.0) {
+        return -1.0;
+    }
+    let nrm = scale(nrm, 1.0 / nl);
+    let mut m = f64::INFINITY;
+    for i in 0..4 {
+        let e1 = sub(p[(i + 1) % 4], p[i]);
+        let e2 = sub(p[(i + 3) % 4], p[i]);
+        let (l1, l2) = (norm(e1), norm(e2));
+        if !(l1 > 0.0 && l2 > 0.0) {
+            return -1.0;
+        }
+        m = m.min(dot(cross(e1, e2), nrm) / (l1 * l2));
+    }
+    m
+}
+
+/// Runs `steps` relaxation steps on the non-corner vertices of `quads`, reprojecting onto
+/// `surface`.
+pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
+    if steps == 0 {
+        return;
+    }
+    let faces = surface.face_indices();
+    let bvh = Bvh::new(surface.positions(), &faces);
+    let normals: Vec<[f64; 3]> = surface.face_ids().map(|f| surface.face_normal(f)).collect();
+    let n = quads.positions.len();
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (qi, q) in quads.quads.iter().enumerate() {
+        for i in 0..4 {
+            around[q[i] as usize].push(qi as u32);
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            if !nbrs[a as usize].contains(&b) {
+                nbrs[a as usize].push(b);
+            }
+            if !nbrs[b as usize].contains(&a) {
+                nbrs[b as usize].push(a);
+            }
+        }
+    }
+    let local_min = |pos: &[[f64; 3]], v: usize| {
+        around[v]
+            .iter()
+            .map(|&qi| {
+                let q = quads.quads[qi as usize];
+                quad_min_scaled_jacobian(&q.map(|i| pos[i as usize]))
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for _ in 0..steps {
+        for v in 0..n {
+            if quads.kind[v] == VertexKind::Node || nbrs[v].is_empty() {
+                continue;
+            }
+            let p = quads.positions[v];
+            let mut c = [0.0; 3];
+            for &w in &nbrs[v] {
+                c = add(c, quads.positions[w as usize]);
+            }
+            c = scale(c, 1.0 / nbrs[v].len() as f64);
+            let Some(here) = bvh.closest(p) else {
+                return;
+            };
+            let nrm = normals[here.triangle];
+            let d = sub(c, p);
+            let t = sub(d, scale(nrm, dot(d, nrm)));
+            let Some(q) = bvh.closest(add(p, t)) else {
+                return;
+            };
+            let before = local_min(&quads.positions, v);
+            quads.positions[v] = q.point;
+            let after = local_min(&quads.positions, v);
+            if !(after >= before.min(GOOD_JACOBIAN)) {
+                quads.positions[v] = p;
+            }
+        }
+    }
+}
+
+/// Sweeps of [`untangle`] at most.
+pub const UNTANGLE_SWEEPS: usize = 30;
+
+/// Repairs poorly shaped quads: every non-corner vertex of a quad whose smallest scaled
+/// Jacobian is below [`GOOD_JACOBIAN`] is moved, on the surface, to the best of a few
+/// candidate positions (the neighbours' mean, and steps along eight tangent directions,
+/// shrinking when nothing helps) if that raises the smallest scaled Jacobian of its quads.
+/// Quads that are already fine are never touched, so the grid of the chart maps is kept
+/// wherever it is good. Returns the number of vertices moved.
+pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
+    let faces = surface.face_indices();
+    let bvh = Bvh::new(surface.positions(), &faces);
+    let normals: Vec<[f64; 3]> = surface.face_ids().map(|f| surface.face_normal(f)).collect();
+    let n = quads.positions.len();
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (qi, q) in quads.quads.iter().enumerate() {
+        for i in 0..4 {
+            around[q[i] as usize].push(qi as u32);
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            if !nbrs[a as usize].contains(&b) {
+                nbrs[a as usize].push(b);
+            }
+            if !nbrs[b as usize].contains(&a) {
+                nbrs[b as usize].push(a);
+            }
+        }
+    }
+    let quad_sj = |pos: &[[f64; 3]], qi: u32| {
+        let q = quads.quads[qi as usize];
+        quad_min_scaled_jacobian(&q.map(|i| pos[i as usize]))
+    };
+    let local_min = |pos: &[[f64; 3]], v: usize| {
+        around[v]
+            .iter()
+            .map(|&qi| quad_sj(pos, qi))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut moved = std::collections::HashSet::new();
+    for _ in 0..UNTANGLE_SWEEPS {
+        let bad: Vec<usize> = {
+            let mut b = std::collections::BTreeSet::new();
+            for qi in 0..quads.quads.len() as u32 {
+                if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
+                    for &v in &quads.quads[qi as usize] {
+                        if quads.kind[v as usize] != VertexKind::Node {
+                            b.insert(v as usize);
+                        }
+                    }
+                }
+            }
+            b.into_iter().collect()
+        };
+        if bad.is_empty() {
+            break;
+        }
+        let mut improved = false;
+        for &v in &bad {
+            let p = quads.positions[v];
+            let mut best = local_min(&quads.positions, v);
+            if best >= GOOD_JACOBIAN {
+                continue;
+            }
+            let Some(here) = bvh.closest(p) else {
+                return moved.len();
+            };
+            let nrm = normals[here.triangle];
+            // Tangent basis.
+            let a = if nrm[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let t1 = {
+                let c = cross(nrm, a);
+                scale(c, 1.0 / norm(c).max(f64::MIN_POSITIVE))
+            };
+            let t2 = cross(nrm, t1);
+            let mean_edge = nbrs[v]
+                .iter()
+                .map(|&w| norm(sub(quads.positions[w as usize], p)))
+                .sum::<f64>()
+                / nbrs[v].len().max(1) as f64;
+            let mut c = [0.0; 3];
+            for &w in &nbrs[v] {
+                c = add(c, quads.positions[w as usize]);
+            }
+            c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
+            let mut h = 0.3 * mean_edge;
+            let mut cur = p;
+            while h > 0.01 * mean_edge {
+                let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
+                cands.push(c);
+                for k in 0..8 {
+                    let ang = std::f64::consts::TAU * k as f64 / 8.0;
+                    let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
+                    cands.push(add(cur, d));
+                }
+                let mut step_best: Option<[f64; 3]> = None;
+                for cand in cands {
+                    let Some(q) = bvh.closest(cand) else { continue };
+                    quads.positions[v] = q.point;
+                    let m = local_min(&quads.positions, v);
+                    if m > best + 1e-9 {
+                        best = m;
+                        step_best = Some(q.point);
+                    }
+                }
+                match step_best {
+                    Some(q) => {
+                        cur = q;
+                        quads.positions[v] = q;
+                        if best >= GOOD_JACOBIAN {
+                            break;
+                        }
+                    }
+                    None => {
+                        quads.positions[v] = cur;
+                        h *= 0.5;
+                    }
+                }
+            }
+            quads.positions[v] = cur;
+            if cur != p {
+                improved = true;
+                moved.insert(v);
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    moved.len()
+}
