@@ -159,6 +159,19 @@ struct FieldArgs {
     /// biharmonic.
     #[arg(long, value_name = "EPS")]
     persistence: Option<f64>,
+    /// Extrema of harmonic/biharmonic fields when no --max/--min is given: `auto` (maximum
+    /// on the most prominent protrusion tip, minima on the other tips; falls back to
+    /// `diameter` with fewer than two tips) or `diameter` (the two ends of the longest
+    /// extent).
+    #[arg(long, default_value = "auto", value_name = "RULE")]
+    extrema: String,
+    /// With --extrema auto: at most K tips.
+    #[arg(long, default_value_t = 8, value_name = "K")]
+    tips: usize,
+    /// With --extrema auto: a tip's persistence in the average geodesic distance must be at
+    /// least P times its range.
+    #[arg(long, default_value_t = 0.1, value_name = "P")]
+    prominence: f64,
     /// PLY vertex property read by --field file:PATH.ply.
     #[arg(long, default_value = "f", value_name = "NAME")]
     property: String,
@@ -222,8 +235,35 @@ fn field_config(a: &FieldArgs) -> Result<FieldConfig, Error> {
             "--persistence {p} must be in [0, 1)"
         ))));
     }
+    let extrema = match a.extrema.as_str() {
+        "auto" => {
+            if a.tips < 2 {
+                return Err(Error::Field(topchart::field::FieldError::Spec(format!(
+                    "--tips {} must be at least 2",
+                    a.tips
+                ))));
+            }
+            if !(a.prominence > 0.0 && a.prominence < 1.0) {
+                return Err(Error::Field(topchart::field::FieldError::Spec(format!(
+                    "--prominence {} must be in (0, 1)",
+                    a.prominence
+                ))));
+            }
+            topchart::field::ExtremaRule::Tips {
+                max_tips: a.tips,
+                prominence: a.prominence,
+            }
+        }
+        "diameter" => topchart::field::ExtremaRule::Diameter,
+        other => {
+            return Err(Error::Field(topchart::field::FieldError::Spec(format!(
+                "unknown --extrema '{other}' (expected auto or diameter)"
+            ))));
+        }
+    };
     Ok(FieldConfig {
         field: FieldOptions {
+            extrema,
             kind: parse_kind(&a.field, &a.property)?,
             laplacian: a.laplacian,
             maxima: a.maxima.clone(),

@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::field::{Field, FieldError, FieldKind, FieldOptions, SimpleFunction, compute_field};
+use crate::field::{
+    Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, SimpleFunction, compute_field,
+};
 use crate::io::{IoError, PlyOut, PlyValues};
 use crate::mesh::{BuildInfo, InvalidMesh, MeshStats, TriMesh, TriangleSoup, shapes, soup_stats};
 use crate::topology::critical::{self, CriticalPoint};
@@ -56,7 +58,10 @@ impl Error {
             Error::Io(_) | Error::Invalid(_) | Error::UnknownBuiltin(_) => true,
             Error::Field(e) => !matches!(e, FieldError::Solver(_)),
             Error::Reeb(_) | Error::Layout(_) => false,
-            Error::Quad(e) => matches!(e, crate::quad::QuadError::Option(_)),
+            Error::Quad(e) => matches!(
+                e,
+                crate::quad::QuadError::Option(_) | crate::quad::QuadError::TooMany { .. }
+            ),
             Error::OutputExists(_) | Error::OutputDir { .. } => true,
         }
     }
@@ -127,10 +132,45 @@ pub struct Topology {
     pub reeb_seconds: f64,
 }
 
+/// The field options with [`ExtremaRule::Tips`] resolved: when a harmonic or bi-harmonic
+/// field has no extrema given, the maximum goes on the most prominent protrusion tip and
+/// minima on the other tips; with fewer than two tips the options are returned unchanged
+/// (the field then uses the diameter rule).
+pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
+    let mut o = opts.clone();
+    if let ExtremaRule::Tips {
+        max_tips,
+        prominence,
+    } = opts.extrema
+        && opts.kind.uses_extrema()
+        && opts.maxima.is_empty()
+        && opts.minima.is_empty()
+        && opts.values.is_empty()
+    {
+        let tips = crate::topology::tips::protrusion_tips(
+            mesh,
+            &crate::topology::tips::TipOptions {
+                max_tips,
+                prominence,
+                ..Default::default()
+            },
+        );
+        if tips.len() >= 2 {
+            o.maxima = vec![Anchor::Vertex(tips[0].vertex.idx())];
+            o.minima = tips[1..]
+                .iter()
+                .map(|t| Anchor::Vertex(t.vertex.idx()))
+                .collect();
+        }
+    }
+    o
+}
+
 /// Computes field, critical points and Reeb graph.
 pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
-    let field = compute_field(mesh, &cfg.field)?;
+    let opts = resolve_extrema(mesh, &cfg.field);
+    let field = compute_field(mesh, &opts)?;
     let mut function = SimpleFunction::new(&field.values);
     let eps = cfg
         .persistence

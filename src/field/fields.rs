@@ -91,6 +91,35 @@ pub struct FieldOptions {
     pub minima: Vec<Anchor>,
     /// Explicit Dirichlet values `(anchor, value)`, in addition to maxima/minima.
     pub values: Vec<(Anchor, f64)>,
+    /// How extrema are chosen when none are given. [`compute_field`] itself always uses the
+    /// diameter rule; [`crate::pipeline::topology`] resolves [`ExtremaRule::Tips`] (the default)
+    /// into explicit maxima and minima first.
+    pub extrema: ExtremaRule,
+}
+
+/// How the extrema of harmonic and bi-harmonic fields are chosen when none are given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ExtremaRule {
+    /// The maximum on the most prominent protrusion tip, minima on the other tips (at most
+    /// `max_tips` tips of relative prominence ≥ `prominence`); the diameter rule when fewer
+    /// than two tips are found. Default (8 tips, prominence 0.1).
+    Tips {
+        /// At most this many tips.
+        max_tips: usize,
+        /// Minimum relative prominence.
+        prominence: f64,
+    },
+    /// One maximum and one minimum at the two ends of the approximate geodesic diameter.
+    Diameter,
+}
+
+impl Default for ExtremaRule {
+    fn default() -> Self {
+        ExtremaRule::Tips {
+            max_tips: 8,
+            prominence: 0.1,
+        }
+    }
 }
 
 /// Errors of field computation.

@@ -16,6 +16,6 @@ pub mod laplacian;
 pub mod simple;
 pub mod solver;
 
-pub use fields::{Anchor, Field, FieldError, FieldKind, FieldOptions, compute_field};
+pub use fields::{Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, compute_field};
 pub use laplacian::LaplacianKind;
 pub use simple::SimpleFunction;

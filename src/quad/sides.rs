@@ -46,8 +46,11 @@ pub struct Chain {
     pub sides: Vec<u32>,
     /// Mean length of its sides.
     pub mean_length: f64,
-    /// Its subdivision count (≥ 1).
+    /// Its subdivision count (≥ `min_count`).
     pub count: u64,
+    /// Smallest count allowed: 2 for chains through the short (`d`) sides of an octagon, so
+    /// every octagon has a row of interior grid points between its flat corners; else 1.
+    pub min_count: u64,
 }
 
 /// One chart as an integer rectangle.
@@ -328,11 +331,22 @@ impl SideLayout {
                     sides: vec![],
                     mean_length: 0.0,
                     count: 1,
+                    min_count: 1,
                 });
                 (chains.len() - 1) as u32
             });
             sides[g as usize].chain = ci;
             chains[ci as usize].sides.push(g);
+        }
+        for r in &charts {
+            if r.kind == ChartKind::Octagon {
+                for (i, &d) in r.dirs.iter().enumerate() {
+                    if d == 1 || d == 3 {
+                        let ch = sides[r.sides[i].0 as usize].chain as usize;
+                        chains[ch].min_count = 2;
+                    }
+                }
+            }
         }
         for ch in &mut chains {
             ch.mean_length = ch
@@ -352,13 +366,10 @@ impl SideLayout {
     }
 
     /// Count of a chain for edge length `l`.
-    fn count_for(mean: f64, l: f64) -> u64 {
-        let c = (mean / l).round();
-        if c >= 1e9 {
-            1_000_000_000
-        } else {
-            (c as u64).max(1)
-        }
+    fn count_for(chain: &Chain, l: f64) -> u64 {
+        let c = (chain.mean_length / l).round();
+        let c = if c >= 1e9 { 1_000_000_000 } else { c as u64 };
+        c.max(chain.min_count).max(1)
     }
 
     /// Count of global side `g`.
@@ -368,11 +379,7 @@ impl SideLayout {
 
     /// Total quads if counts were rounded against edge length `l`.
     pub fn total_quads_for(&self, l: f64) -> u64 {
-        let counts: Vec<u64> = self
-            .chains
-            .iter()
-            .map(|c| Self::count_for(c.mean_length, l))
-            .collect();
+        let counts: Vec<u64> = self.chains.iter().map(|c| Self::count_for(c, l)).collect();
         self.charts
             .iter()
             .map(|r| {
@@ -418,7 +425,7 @@ impl SideLayout {
     /// Rounds every chain's mean length against edge length `l` and updates the rectangles.
     pub fn set_counts(&mut self, l: f64) {
         for c in &mut self.chains {
-            c.count = Self::count_for(c.mean_length, l);
+            c.count = Self::count_for(c, l);
         }
         self.update_rects();
     }

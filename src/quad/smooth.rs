@@ -41,6 +41,21 @@ pub fn quad_min_scaled_jacobian(p: &[[f64; 3]; 4]) -> f64 {
     m
 }
 
+/// Smallest scaled Jacobian of a quad's corners measured against the normal `n`.
+pub fn scaled_jacobian_against(p: &[[f64; 3]; 4], n: [f64; 3]) -> f64 {
+    let mut m = f64::INFINITY;
+    for i in 0..4 {
+        let e1 = sub(p[(i + 1) % 4], p[i]);
+        let e2 = sub(p[(i + 3) % 4], p[i]);
+        let (l1, l2) = (norm(e1), norm(e2));
+        if !(l1 > 0.0 && l2 > 0.0) {
+            return -1.0;
+        }
+        m = m.min(dot(cross(e1, e2), n) / (l1 * l2));
+    }
+    m
+}
+
 /// Runs `steps` relaxation steps on the non-corner vertices of `quads`, reprojecting onto
 /// `surface`.
 pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
@@ -132,9 +147,26 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
             }
         }
     }
+    // Reference normal of every quad: the surface normals at its corners, summed. Measuring
+    // the Jacobians against it (not against the quad's own normal) rejects moves that would
+    // flip a whole quad over.
+    let reference: Vec<[f64; 3]> = quads
+        .quads
+        .iter()
+        .map(|q| {
+            let mut r = [0.0; 3];
+            for &i in q {
+                if let Some(c) = bvh.closest(quads.positions[i as usize]) {
+                    r = add(r, normals[c.triangle]);
+                }
+            }
+            scale(r, 1.0 / norm(r).max(f64::MIN_POSITIVE))
+        })
+        .collect();
     let quad_sj = |pos: &[[f64; 3]], qi: u32| {
         let q = quads.quads[qi as usize];
-        quad_min_scaled_jacobian(&q.map(|i| pos[i as usize]))
+        let p = q.map(|i| pos[i as usize]);
+        scaled_jacobian_against(&p, reference[qi as usize]).min(quad_min_scaled_jacobian(&p))
     };
     let local_min = |pos: &[[f64; 3]], v: usize| {
         around[v]
@@ -143,6 +175,17 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
             .fold(f64::INFINITY, f64::min)
     };
     let mut moved = std::collections::HashSet::new();
+    // No vertex strays more than 1.5 times its shortest incident edge from where the chart map put it.
+    let origin = quads.positions.clone();
+    let reach: Vec<f64> = (0..n)
+        .map(|v| {
+            let m = nbrs[v]
+                .iter()
+                .map(|&w| norm(sub(origin[w as usize], origin[v])))
+                .fold(f64::INFINITY, f64::min);
+            if m.is_finite() { 1.5 * m } else { 0.0 }
+        })
+        .collect();
     for _ in 0..UNTANGLE_SWEEPS {
         let bad: Vec<usize> = {
             let mut b = std::collections::BTreeSet::new();
@@ -205,6 +248,9 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
                 let mut step_best: Option<[f64; 3]> = None;
                 for cand in cands {
                     let Some(q) = bvh.closest(cand) else { continue };
+                    if norm(sub(q.point, origin[v])) > reach[v] {
+                        continue;
+                    }
                     quads.positions[v] = q.point;
                     let m = local_min(&quads.positions, v);
                     if m > best + 1e-9 {

@@ -3,11 +3,13 @@
 //! - [`critical`]: link-based classification (max, min, saddle with multiplicity).
 //! - [`simplify`]: persistence-driven cancellation of noisy extremum–saddle pairs.
 //! - [`reeb`]: the Reeb graph by a level-set sweep; every vertex assigned to a node or arc.
+//! - [`tips`]: protrusion tips (maxima of the average geodesic distance), the default extrema.
 //! - [`unfold`]: saddles of multiplicity `m > 1` split into `m` simple saddles.
 
 pub mod critical;
 pub mod reeb;
 pub mod simplify;
+pub mod tips;
 pub mod unfold;
 
 pub use critical::{CriticalKind, CriticalPoint, classify, critical_points};
