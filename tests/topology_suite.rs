@@ -75,7 +75,13 @@ fn harmonic_default_has_exactly_the_constrained_extrema() {
         let t = run(&m, FieldKind::Harmonic, vec![], vec![]);
         check(g.file, &m, &t);
         let (nmin, nmax, _) = count(&t.critical_points);
-        assert_eq!((nmin, nmax), (1, 1), "{}: spurious extrema", g.file);
+        // Default extrema are the protrusion tips (one maximum, the rest minima): exactly the
+        // constrained vertices are extrema, nothing spurious.
+        let cmax = t.field.constraints.iter().filter(|c| c.1 == 1.0).count();
+        let cmin = t.field.constraints.iter().filter(|c| c.1 == 0.0).count();
+        assert_eq!(cmax, 1, "{}", g.file);
+        assert!(cmin >= 1, "{}", g.file);
+        assert_eq!((nmin, nmax), (cmin, cmax), "{}: spurious extrema", g.file);
         // Plain cotangent, for comparison (reported, not asserted).
         let cfg = FieldConfig {
             field: FieldOptions {

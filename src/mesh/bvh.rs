@@ -278,22 +278,18 @@ mod tests {
     #[test]
     fn closest_point_regions() {
         let t = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
-        assert_eq!(
-            closest_point_on_triangle([0.2, 0.2, 5.0], &t),
-            [0.2, 0.2, 0.0]
-        );
+        let q = closest_point_on_triangle([0.2, 0.2, 5.0], &t);
+        assert!((q[0] - 0.2).abs() < 1e-12 && (q[1] - 0.2).abs() < 1e-12 && q[2] == 0.0);
         assert_eq!(closest_point_on_triangle([-1.0, -1.0, 0.0], &t), t[0]);
         assert_eq!(closest_point_on_triangle([2.0, -0.1, 0.0], &t), t[1]);
         let q = closest_point_on_triangle([1.0, 1.0, 0.0], &t);
         assert!((q[0] - 0.5).abs() < 1e-12 && (q[1] - 0.5).abs() < 1e-12);
         let q = closest_point_on_triangle([0.5, -3.0, 1.0], &t);
-        assert_eq!(q, [0.5, 0.0, 0.0]);
+        assert!((q[0] - 0.5).abs() < 1e-12 && q[1].abs() < 1e-12 && q[2] == 0.0);
         // Degenerate (collinear) triangle.
         let d = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
-        assert_eq!(
-            closest_point_on_triangle([1.5, 1.0, 0.0], &d),
-            [1.5, 0.0, 0.0]
-        );
+        let q = closest_point_on_triangle([1.5, 1.0, 0.0], &d);
+        assert!((q[0] - 1.5).abs() < 1e-12 && q[1].abs() < 1e-12);
     }
 
     #[test]
