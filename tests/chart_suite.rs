@@ -212,10 +212,40 @@ fn checked_layouts_all_configs() {
     }
     println!("{} of {n} failed", bad.len());
     assert!(
-        n - bad.len() >= 139,
+        n - bad.len() >= 142,
         "{} of {n} passed; failures: {bad:?}",
         n - bad.len()
     );
+}
+
+/// Runs the named configuration of [`configs`] on a shared mesh through the checker.
+fn check_config(file: &str, tag: &str) -> layout_check::LayoutReport {
+    let m = mesh(file);
+    let (_, cfg, o) = configs(&m)
+        .into_iter()
+        .find(|c| c.0 == tag)
+        .unwrap_or_else(|| panic!("no configuration {tag}"));
+    let r = chart_and_check(file, &cfg, &o, tag).unwrap_or_else(|e| panic!("{file} {tag}: {e}"));
+    assert_eq!(r.octagons, r.saddles, "{file} {tag}");
+    r
+}
+
+/// Caps with 20 and more spokes (fertility with 3 FPS extrema, armadillo with the height
+/// field) once made near-degenerate triangles: each spoke was a chord of its sector's own map,
+/// drawn one after another, so later ones hugged earlier ones near the extremum.
+#[test]
+fn caps_with_many_spokes_make_no_degenerate_triangles() {
+    for (file, tag) in [("fertility.off", "fps3"), ("armadillo.obj", "height:0,0,1")] {
+        check_config(file, tag);
+    }
+}
+
+/// Fertility with the height field has a cap whose extremum lies near its contour in the
+/// cap's map; a spoke grazing the boundary was snapped onto the corner next to its target,
+/// which left a chart with 5 corners.
+#[test]
+fn spokes_of_an_off_centre_cap_do_not_touch_other_corners() {
+    check_config("fertility.off", "height:0,0,1");
 }
 
 #[test]

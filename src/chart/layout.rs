@@ -852,9 +852,10 @@ pub fn build_layout(
     }
 
     // ---- Caps into quads: spokes from every other boundary corner to the extremum ----
-    // Spokes are straight chords of the cap's Tutte embedding in the unit disk, so they
-    // cannot cross or touch (see `disk`): the first two go through the centre in one
-    // polyline; each further one is a chord of the sector it splits, mapped afresh.
+    // Spokes are straight chords of one Tutte embedding of the cap in the unit disk, centred
+    // so that the corners are evenly spread as seen from the extremum: they cannot cross or
+    // touch (see `disk`) and leave the extremum at well separated angles. Each is traced in
+    // the cap as refined by the earlier ones, with the map extended to their vertices.
     for &node in &cap_nodes {
         let c = cap_contour[&node];
         let center = reeb.nodes[node].vertex;
@@ -863,59 +864,54 @@ pub fn build_layout(
             .filter_map(|&v| b.position_on_contour(c, v).map(|p| (p, v)))
             .collect();
         pts.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let spokes: Vec<VertexId> = pts.iter().step_by(2).map(|x| x.1).collect();
-        let region_with = |b: &Builder, u: VertexId, w: VertexId| -> Option<Vec<FaceId>> {
-            let regions = Regions::compute(&b.mesh, &b.curves);
-            let ru: HashSet<u32> = b
-                .mesh
-                .outgoing(u)
-                .map(|h| regions.of_face[b.mesh.face(h).idx()])
-                .collect();
-            b.mesh
-                .outgoing(w)
-                .map(|h| regions.of_face[b.mesh.face(h).idx()])
-                .find(|r| ru.contains(r))
-                .map(|r| regions.faces[r as usize].clone())
-        };
-        let embed_chord = |b: &mut Builder, pts: Vec<SurfacePoint>| -> Result<(), LayoutError> {
-            let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &pts, &b.embed)?;
-            b.curves.sync(&b.mesh);
-            b.curves.add(chain, false, CurveKind::Spoke);
-            Ok(())
-        };
+        let corners: Vec<VertexId> = pts.iter().map(|x| x.1).collect();
+        let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
         if spokes.len() < 2 {
             return Err(fail(format!("cap of vertex {center} has too few corners")));
         }
-        {
-            let faces = region_with(&b, center, spokes[0])
-                .ok_or_else(|| fail(format!("cap of vertex {center} not found")))?;
-            let map = super::disk::DiskMap::new(&b.mesh, &faces)
-                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-            // The two chords through the centre must not share a vertex (snapping could make
-            // them): fall back to exact chords then.
-            let through = |snap: f64| -> Result<Vec<SurfacePoint>, LayoutError> {
-                let mut line = map.chord_snapped(&b.mesh, spokes[0], center, snap)?;
-                let second = map.chord_snapped(&b.mesh, center, spokes[1], snap)?;
-                line.extend(second.into_iter().skip(1));
-                Ok(line)
+        let faces = cap_faces(&b, center, c);
+        let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, &corners)
+            .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+        let mut uv = map.global_uv();
+        let apex = map
+            .uv_of(center)
+            .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
+        let targets = spokes
+            .iter()
+            .map(|&p| map.uv_of(p))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+        let cones = super::disk::chord_cones(apex, &targets);
+        // Exact embedding: the map's own snapping keeps the chords apart; the embedder's
+        // could move a point onto another spoke.
+        let exact = EmbedOptions { snap: 0.0 };
+        for (i, &p) in spokes.iter().enumerate() {
+            let faces = if i == 0 {
+                faces.clone()
+            } else {
+                cap_faces(&b, center, c)
             };
-            let mut line = through(super::disk::CHORD_SNAP)?;
-            let mut seen = HashSet::new();
-            if !line.iter().all(|p| match p {
-                SurfacePoint::Vertex(v) => seen.insert(v.0),
-                _ => true,
-            }) {
-                line = through(0.0)?;
+            let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces, &uv)
+                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+            map.block(b.curves.vertices.iter().map(|&v| VertexId(v)));
+            map.set_cone(Some(cones[i]));
+            let line = map
+                .chord(&b.mesh, center, p)
+                .or_else(|_| map.chord_snapped(&b.mesh, center, p, 0.0))
+                .map_err(|e| fail(format!("spoke of cap vertex {center} to {p}: {e}")))?;
+            let mark = b.mesh.edge_split_log().len();
+            let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &line, &exact)?;
+            if let Some(&v) = chain[1..chain.len().saturating_sub(1)]
+                .iter()
+                .find(|v| b.curves.vertices.contains(&v.0))
+            {
+                return Err(fail(format!(
+                    "spoke of cap vertex {center} to {p} touches another curve at {v}"
+                )));
             }
-            embed_chord(&mut b, line)?;
-        }
-        for &p in &spokes[2..] {
-            let faces = region_with(&b, center, p)
-                .ok_or_else(|| fail(format!("sector of cap vertex {center} not found")))?;
-            let map = super::disk::DiskMap::new(&b.mesh, &faces)
-                .map_err(|e| fail(format!("sector of cap vertex {center}: {e}")))?;
-            let line = map.chord(&b.mesh, center, p)?;
-            embed_chord(&mut b, line)?;
+            super::disk::DiskMap::extend_uv(&b.mesh, &b.mesh.edge_split_log()[mark..], &mut uv);
+            b.curves.sync(&b.mesh);
+            b.curves.add(chain, false, CurveKind::Spoke);
         }
     }
     let t_removal_seconds = t1.elapsed().as_secs_f64();
@@ -930,6 +926,40 @@ pub fn build_layout(
         t_removal_seconds,
     )?;
     Ok(layout)
+}
+
+/// The faces of the cap around `center` bounded by contour `c`: flood fill from the faces at
+/// `center` across every edge but the contour's.
+fn cap_faces(b: &Builder, center: VertexId, c: usize) -> Vec<FaceId> {
+    let curve = b.contour_curve[c];
+    let mesh = &b.mesh;
+    let mut seen: HashSet<u32> = HashSet::new();
+    let mut stack: Vec<FaceId> = Vec::new();
+    for h in mesh.outgoing(center) {
+        let f = mesh.face(h);
+        if seen.insert(f.0) {
+            stack.push(f);
+        }
+    }
+    let mut out = Vec::new();
+    while let Some(f) = stack.pop() {
+        out.push(f);
+        for h in mesh.face_halfedges(f) {
+            let k = super::curves::key(mesh.from(h), mesh.to(h));
+            if b.curves.edges.get(&k) == Some(&curve) {
+                continue;
+            }
+            let t = mesh.twin(h);
+            if t.is_valid() {
+                let g = mesh.face(t);
+                if seen.insert(g.0) {
+                    stack.push(g);
+                }
+            }
+        }
+    }
+    out.sort_unstable_by_key(|f| f.0);
+    out
 }
 
 /// Splits the refined mesh into charts along the curves and finds their corners.
