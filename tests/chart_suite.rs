@@ -282,10 +282,12 @@ fn chart_cli_writes_a_checked_layout() {
 
 /// A monkey saddle (multiplicity 2) at a valence-6 vertex of an icosphere (and its antipode:
 /// the field is the degree-3 spherical harmonic Re(z^3)): the layout unfolds both into simple
-/// saddles and gets one octagon per unit of multiplicity. Known to fail today (a continuation
-/// path runs into the unfolded neighbourhood); kept as the target for issue 4.
+/// saddles and gets one octagon per unit of multiplicity. Both saddles lie on the zero level
+/// (three great circles through them), so after unfolding two Reeb arcs joined saddles at one
+/// level (the unfolded saddles got the same offset; the original pair is told apart only by
+/// the tie-breaking): their contours coincided and a path could not cross them. The layout
+/// lifts the upper end of such flat arcs.
 #[test]
-#[ignore = "known failure: layouts of unfolded multi-saddles (issue 4 stays open)"]
 fn monkey_saddle_layout_has_two_octagons() {
     use topchart::field::{FieldKind, FieldOptions};
     use topchart::mesh::trimesh::{cross, dot, norm, scale, sub};

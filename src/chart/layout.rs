@@ -346,22 +346,26 @@ pub fn build_layout(
 ) -> Result<Layout, LayoutError> {
     let t0 = std::time::Instant::now();
     // Saddles of multiplicity m > 1 are first unfolded into m simple ones (new vertices on
-    // existing edges, so the first vertices stay the input's), and the topology recomputed.
+    // existing edges, so the first vertices stay the input's), flat Reeb arcs (critical points
+    // at one level, joined by an arc) are given some height, and the topology is recomputed.
     let unfolded;
-    let (mesh, topo) = if topo
+    let multi = topo
         .reeb
         .nodes
         .iter()
-        .any(|n| n.kind == CriticalKind::Saddle && n.multiplicity > 1)
+        .any(|n| n.kind == CriticalKind::Saddle && n.multiplicity > 1);
+    let (mesh, topo) = if multi
+        || !crate::topology::unfold::flat_arcs(&topo.reeb, &topo.function.values).is_empty()
     {
         let mut m2 = mesh.clone();
         let mut f = topo.function.values.clone();
-        crate::topology::unfold::unfold_multi_saddles(&mut m2, &mut f)
-            .map_err(|e| fail(format!("unfolding saddles: {e}")))?;
-        let function = crate::field::SimpleFunction::new(&f);
-        let critical_points = crate::topology::critical::critical_points(&m2, &function);
-        let reeb = crate::topology::ReebGraph::compute(&m2, &function)
+        if multi {
+            crate::topology::unfold::unfold_multi_saddles(&mut m2, &mut f)
+                .map_err(|e| fail(format!("unfolding saddles: {e}")))?;
+        }
+        let (function, reeb) = crate::topology::unfold::lift_flat_arcs(&m2, &f)
             .map_err(|e| fail(format!("Reeb graph after unfolding saddles: {e}")))?;
+        let critical_points = crate::topology::critical::critical_points(&m2, &function);
         for n in &reeb.nodes {
             if n.kind == CriticalKind::Saddle && n.multiplicity > 1 {
                 return Err(LayoutError::MultiSaddle {

@@ -1,4 +1,4 @@
-//! Unfolding saddles of multiplicity `m > 1` into `m` simple saddles.
+//! Unfolding saddles of multiplicity `m > 1` into `m` simple saddles, and lifting flat arcs.
 //!
 //! Around a saddle `v` of multiplicity `m` the link alternates `m + 1` lower and `m + 1` upper
 //! wedges. Take its smallest lower wedge `p_1 … p_k` (counter-clockwise) and split every edge
@@ -10,6 +10,11 @@
 //! upper). No other vertex changes kind: `p_j` still sees an upper neighbour where `v` was, and
 //! the opposite corners see a lower one between two lower ones. Repeating `m − 1` times leaves
 //! only simple saddles; `#max + #min − #saddles` is unchanged.
+//!
+//! Flat Reeb arcs — two critical points at (numerically) one level joined by an arc, as two
+//! saddles on one level-set component, or two unfolded saddles that got the same offset — have
+//! contours that coincide. [`lift_flat_arcs`] lifts the upper end of each within the gap to its
+//! neighbours' values, which changes no vertex's kind.
 
 use crate::mesh::{EditError, TriMesh, VertexId};
 
@@ -92,6 +97,92 @@ pub fn unfold_multi_saddles(mesh: &mut TriMesh, f: &mut Vec<f64>) -> Result<usiz
     Ok(added)
 }
 
+/// Reeb arcs lower than this fraction of the function's range are flat (see
+/// [`separate_flat_arcs`]).
+pub const FLAT_ARC: f64 = 1e-9;
+
+/// The Reeb arcs (as `(lower, upper)` critical vertices) whose height is below
+/// [`FLAT_ARC`] times the range of `f`.
+pub fn flat_arcs(reeb: &super::ReebGraph, f: &[f64]) -> Vec<(VertexId, VertexId)> {
+    let (lo, hi) = f
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let tol = FLAT_ARC * (hi - lo);
+    reeb.arcs
+        .iter()
+        .filter(|a| a.lower != a.upper)
+        .map(|a| {
+            (
+                reeb.nodes[a.lower as usize].vertex,
+                reeb.nodes[a.upper as usize].vertex,
+            )
+        })
+        .filter(|&(l, u)| f[u.idx()] - f[l.idx()] < tol)
+        .collect()
+}
+
+/// Lifts the upper end of every flat arc (two critical points at one level joined by a Reeb
+/// arc, e.g. two saddles on one level-set component, told apart only by the tie-breaking of
+/// the symbolic perturbation) by half the gap to its lowest upper neighbour, or, for a
+/// maximum, by half the gap to its highest neighbour. No comparison of neighbouring values
+/// changes, so no vertex changes kind; the arc gets a height contours can resolve. Returns how
+/// many vertices were lifted.
+pub fn separate_flat_arcs(mesh: &TriMesh, f: &mut [f64], arcs: &[(VertexId, VertexId)]) -> usize {
+    let mut lifted = std::collections::HashSet::new();
+    for &(_, u) in arcs {
+        if !lifted.insert(u.0) {
+            continue;
+        }
+        let fu = f[u.idx()];
+        let up_min = mesh
+            .neighbors(u)
+            .filter(|&w| above(f, w, u))
+            .map(|w| f[w.idx()])
+            .fold(f64::INFINITY, f64::min);
+        let gap = if up_min.is_finite() {
+            up_min - fu
+        } else {
+            // A maximum: as far up as its highest neighbour is below it.
+            fu - mesh
+                .neighbors(u)
+                .map(|w| f[w.idx()])
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        if gap > 0.0 && gap.is_finite() {
+            f[u.idx()] = fu + 0.5 * gap;
+        }
+    }
+    lifted.len()
+}
+
+/// Rounds of [`lift_flat_arcs`] (a lift can leave the arc above the lifted point flat).
+pub const FLAT_ROUNDS: usize = 8;
+
+/// The simple function of `values` and its Reeb graph, after lifting flat arcs
+/// ([`separate_flat_arcs`]) for up to [`FLAT_ROUNDS`] rounds (arcs a lift cannot fix are left).
+pub fn lift_flat_arcs(
+    mesh: &TriMesh,
+    values: &[f64],
+) -> Result<(crate::field::SimpleFunction, super::ReebGraph), super::ReebError> {
+    let mut function = crate::field::SimpleFunction::new(values);
+    let mut reeb = super::ReebGraph::compute(mesh, &function)?;
+    for _ in 0..FLAT_ROUNDS {
+        let flat = flat_arcs(&reeb, &function.values);
+        if flat.is_empty() {
+            break;
+        }
+        let mut f = function.values.clone();
+        if separate_flat_arcs(mesh, &mut f, &flat) == 0 {
+            break;
+        }
+        function = crate::field::SimpleFunction::new(&f);
+        reeb = super::ReebGraph::compute(mesh, &function)?;
+    }
+    Ok((function, reeb))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,5 +235,28 @@ mod tests {
         let cps = critical_points(&m, &sf);
         assert!(cps.iter().all(|c| c.multiplicity <= 1));
         assert_eq!(count(&cps), (a0, b0, c0));
+    }
+
+    /// The monkey saddle's antipode is a monkey saddle at the same level (the zero set is three
+    /// great circles through both): after unfolding, a Reeb arc joins two saddles told apart
+    /// only by the tie-breaking. Lifting gives it a real height and changes no critical point.
+    #[test]
+    fn tied_saddles_get_a_resolvable_arc() {
+        let (mut m, mut f, _) = monkey();
+        unfold_multi_saddles(&mut m, &mut f).unwrap();
+        let sf = SimpleFunction::new(&f);
+        let cps0 = critical_points(&m, &sf);
+        let reeb = crate::topology::ReebGraph::compute(&m, &sf).unwrap();
+        let flat = flat_arcs(&reeb, &sf.values);
+        assert!(!flat.is_empty(), "fixture has no flat arc");
+        let (sg, reeb) = lift_flat_arcs(&m, &sf.values).unwrap();
+        let cps = critical_points(&m, &sg);
+        let kinds = |c: &[crate::topology::critical::CriticalPoint]| {
+            c.iter()
+                .map(|c| (c.vertex, c.kind, c.multiplicity))
+                .collect::<std::collections::HashSet<_>>()
+        };
+        assert_eq!(kinds(&cps), kinds(&cps0));
+        assert!(flat_arcs(&reeb, &sg.values).is_empty());
     }
 }
