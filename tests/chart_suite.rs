@@ -194,8 +194,8 @@ fn configs(m: &TriMesh) -> Vec<(String, FieldConfig, topchart::chart::LayoutOpti
     out
 }
 
-/// Every configuration of the issue's acceptance list on every good mesh. Not all pass yet
-/// (issue 4 stays open); this guards the pass rate against regressions and prints failures.
+/// Every configuration of the issue's acceptance list on every good mesh (all pass; failures
+/// are printed).
 #[test]
 fn checked_layouts_all_configs() {
     let mut bad = Vec::new();
@@ -212,7 +212,7 @@ fn checked_layouts_all_configs() {
     }
     println!("{} of {n} failed", bad.len());
     assert!(
-        n - bad.len() >= 142,
+        n - bad.len() >= 143,
         "{} of {n} passed; failures: {bad:?}",
         n - bad.len()
     );
@@ -246,6 +246,14 @@ fn caps_with_many_spokes_make_no_degenerate_triangles() {
 #[test]
 fn spokes_of_an_off_centre_cap_do_not_touch_other_corners() {
     check_config("fertility.off", "height:0,0,1");
+}
+
+/// Horse with the height field: a continuation path was blocked by earlier ones (now it is
+/// moved to the front and all are retraced), and then the only odd caps were joined one way
+/// only (the first odd cap's flow reached no other odd cap; the second's reached the first).
+#[test]
+fn blocked_continuations_are_retraced_first_and_odd_caps_pair_either_way() {
+    check_config("horse.ply", "height:0,0,1");
 }
 
 #[test]

@@ -37,6 +37,9 @@ use super::regions::Regions;
 /// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
 pub const MIN_AREA: f64 = 1e-14;
 
+/// How often the continuation paths are retraced with a blocked one moved to the front.
+const MAX_REORDERS: usize = 8;
+
 /// Name of the function attribute on the refined mesh.
 pub const F: &str = "f";
 
@@ -121,6 +124,7 @@ pub struct Layout {
     pub t_removal_seconds: f64,
 }
 
+#[derive(Clone)]
 struct Builder {
     mesh: TriMesh,
     curves: Curves,
@@ -632,25 +636,48 @@ pub fn build_layout(
         }
         false
     };
-    for &(x, dir, tag) in &continuations {
-        // A corner already on a cap contour needs no continuation.
-        if record_end(&b, x, &mut cap_points) {
-            continue;
+    // Paths are traced in order, each with the earlier ones as barriers; a path the earlier
+    // ones block is moved to the front and all are traced again from the state before them.
+    let before = b.clone();
+    let mut order: Vec<usize> = (0..continuations.len()).collect();
+    for attempt in 0.. {
+        let mut failed = None;
+        for (pos, &k) in order.iter().enumerate() {
+            let (x, dir, tag) = continuations[k];
+            // A corner already on a cap contour needs no continuation.
+            if record_end(&b, x, &mut cap_points) {
+                continue;
+            }
+            let stops = b.contour_stops(&all_cap_contours);
+            let o = b.barriers_from(x, &[x]);
+            let chain = match b.flow(x, dir, &stops, &o, CurveKind::Flow) {
+                Ok(chain) => chain,
+                Err(e) => {
+                    failed = Some((
+                        pos,
+                        fail(format!(
+                            "continuation from rhombus {} corner {x}: {e}",
+                            if tag == 0 { "single-side" } else { "far-side" }
+                        )),
+                    ));
+                    break;
+                }
+            };
+            let end = *chain.last().unwrap_or(&x);
+            if !record_end(&b, end, &mut cap_points) {
+                return Err(fail(format!(
+                    "flow path from rhombus corner {x} ended at vertex {end}, not on a cap"
+                )));
+            }
         }
-        let stops = b.contour_stops(&all_cap_contours);
-        let o = b.barriers_from(x, &[x]);
-        let chain = b.flow(x, dir, &stops, &o, CurveKind::Flow).map_err(|e| {
-            fail(format!(
-                "continuation from rhombus {} corner {x}: {e}",
-                if tag == 0 { "single-side" } else { "far-side" }
-            ))
-        })?;
-        let end = *chain.last().unwrap_or(&x);
-        if !record_end(&b, end, &mut cap_points) {
-            return Err(fail(format!(
-                "flow path from rhombus corner {x} ended at vertex {end}, not on a cap"
-            )));
+        let Some((pos, e)) = failed else { break };
+        if pos == 0 || attempt >= MAX_REORDERS {
+            return Err(e);
         }
+        let k = order.remove(pos);
+        order.insert(0, k);
+        b = before.clone();
+        cap_points.clear();
     }
 
     // Caps with 0 or 2 points get 4; odd caps are paired by extra paths.
@@ -790,7 +817,7 @@ pub fn build_layout(
             .copied()
             .filter(|&n| count(n, &cap_points) % 2 == 1)
             .collect();
-        let Some(&start) = odd.first() else { break };
+        let Some(&first) = odd.first() else { break };
         let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
             .iter()
             .map(|&n| {
@@ -803,26 +830,32 @@ pub fn build_layout(
                 (n, d)
             })
             .collect();
-        // BFS from `start` to the nearest other odd cap.
-        let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
-        let mut queue = std::collections::VecDeque::from([start]);
-        let mut target = None;
-        while let Some(n) = queue.pop_front() {
-            if n != start && count(n, &cap_points) % 2 == 1 {
-                target = Some(n);
-                break;
-            }
-            for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
-                if m != start && !prev.contains_key(&m) {
-                    prev.insert(m, n);
-                    queue.push_back(m);
+        // BFS from `start` to the nearest other odd cap: (target, BFS parents).
+        let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
+            let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
+            let mut queue = std::collections::VecDeque::from([start]);
+            while let Some(n) = queue.pop_front() {
+                if n != start && count(n, &cap_points) % 2 == 1 {
+                    return Some((n, prev));
+                }
+                for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
+                    if m != start && !prev.contains_key(&m) {
+                        prev.insert(m, n);
+                        queue.push_back(m);
+                    }
                 }
             }
-        }
-        let Some(target) = target else {
+            None
+        };
+        // Reach is directed (minima flow to maxima and back along different paths): start from
+        // the first odd cap that reaches another one.
+        let Some((start, (target, prev))) = odd
+            .iter()
+            .find_map(|&start| search(start).map(|r| (start, r)))
+        else {
             return Err(fail(format!(
                 "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
-                reeb.nodes[start].vertex
+                reeb.nodes[first].vertex
             )));
         };
         // First hop on the way from start to target.
