@@ -888,11 +888,16 @@ pub fn build_layout(
         }
     }
 
-    // ---- Caps into quads: spokes from every other boundary corner to the extremum ----
-    // Spokes are straight chords of one Tutte embedding of the cap in the unit disk, centred
-    // so that the corners are evenly spread as seen from the extremum: they cannot cross or
-    // touch (see `disk`) and leave the extremum at well separated angles. Each is traced in
-    // the cap as refined by the earlier ones, with the map extended to their vertices.
+    // ---- Caps into quads: a ring of quads around a central patch ----
+    // In one Tutte embedding of the cap in the unit disk, centred on the extremum, every
+    // boundary corner b_i gets a ring point r_i halfway to the centre on the same ray; radial
+    // chords b_i → r_i and the ring's chords r_i → r_(i+1) make n quads around a central
+    // n-gon, which stays one quad chart for n = 4 and is split by chords from the extremum to
+    // every other ring point for n ≥ 6. Every boundary corner so gets a spoke (no flat
+    // ~180° chart corner on the contour) and no chart corner has a straight angle at the
+    // extremum. All chords are straight segments of one map meeting only at their ends, traced
+    // and embedded exactly (no snapping), so they can neither cross nor touch.
+    let mut flat_centers: HashSet<u32> = HashSet::new();
     for &node in &cap_nodes {
         let c = cap_contour[&node];
         let center = reeb.nodes[node].vertex;
@@ -902,59 +907,39 @@ pub fn build_layout(
             .collect();
         pts.sort_by(|x, y| x.0.total_cmp(&y.0));
         let corners: Vec<VertexId> = pts.iter().map(|x| x.1).collect();
-        let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
-        if spokes.len() < 2 {
-            return Err(fail(format!("cap of vertex {center} has too few corners")));
+        let n = corners.len();
+        if n < 4 || n % 2 == 1 {
+            return Err(fail(format!(
+                "cap of vertex {center} has {n} corners (needs an even number >= 4)"
+            )));
         }
-        let faces = cap_faces(&b, center, c);
-        let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, &corners)
-            .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-        let mut uv = map.global_uv();
-        let apex = map
-            .uv_of(center)
-            .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
-        let targets = spokes
-            .iter()
-            .map(|&p| map.uv_of(p))
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
-        let cones = super::disk::chord_cones(apex, &targets);
-        // Exact embedding: the map's own snapping keeps the chords apart; the embedder's
-        // could move a point onto another spoke.
-        let exact = EmbedOptions { snap: 0.0 };
-        for (i, &p) in spokes.iter().enumerate() {
-            let faces = if i == 0 {
-                faces.clone()
-            } else {
-                cap_faces(&b, center, c)
-            };
-            let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces, &uv)
-                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-            map.block(b.curves.vertices.iter().map(|&v| VertexId(v)));
-            map.set_cone(Some(cones[i]));
-            let line = map
-                .chord(&b.mesh, center, p)
-                .or_else(|_| map.chord_snapped(&b.mesh, center, p, 0.0))
-                .map_err(|e| fail(format!("spoke of cap vertex {center} to {p}: {e}")))?;
-            let mark = b.mesh.edge_split_log().len();
-            let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &line, &exact)?;
-            if let Some(&v) = chain[1..chain.len().saturating_sub(1)]
-                .iter()
-                .find(|v| b.curves.vertices.contains(&v.0))
-            {
-                return Err(fail(format!(
-                    "spoke of cap vertex {center} to {p} touches another curve at {v}"
-                )));
+        // The ring split; where its straight chords do not fit (a cap whose corners leave a
+        // gap of half a turn as seen from the extremum, or no room for a ring point), the
+        // cap is split by spokes to every other corner instead.
+        let snapshot = b.clone();
+        match split_cap_ring(&mut b, center, c, &corners) {
+            Ok(()) => {
+                if n == 4 {
+                    flat_centers.insert(center.0);
+                }
             }
-            super::disk::DiskMap::extend_uv(&b.mesh, &b.mesh.edge_split_log()[mark..], &mut uv);
-            b.curves.sync(&b.mesh);
-            b.curves.add(chain, false, CurveKind::Spoke);
+            Err(e) => {
+                if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                    eprintln!("ring split fell back: {e}");
+                }
+                b = snapshot;
+                split_cap_spokes(&mut b, center, c, &corners)?;
+            }
         }
     }
     let t_removal_seconds = t1.elapsed().as_secs_f64();
 
     // ---- Charts ----
-    let centers: HashSet<u32> = cap_nodes.iter().map(|&n| reeb.nodes[n].vertex.0).collect();
+    let centers: HashSet<u32> = cap_nodes
+        .iter()
+        .map(|&n| reeb.nodes[n].vertex.0)
+        .filter(|v| !flat_centers.contains(v))
+        .collect();
     let layout = extract_charts(
         b.mesh,
         &b.curves,
@@ -963,6 +948,218 @@ pub fn build_layout(
         t_removal_seconds,
     )?;
     Ok(layout)
+}
+
+/// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at
+/// its ends; extends `uv` to the vertices it made.
+fn embed_cap_chord(
+    b: &mut Builder,
+    center: VertexId,
+    c: usize,
+    uv: &mut HashMap<u32, [f64; 2]>,
+    a: VertexId,
+    z: VertexId,
+    cone: Option<super::disk::Cone>,
+) -> Result<(), LayoutError> {
+    let faces = cap_faces(b, center, c);
+    let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces, uv)
+        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+    map.block(b.curves.vertices.iter().map(|&v| VertexId(v)));
+    map.set_cone(cone);
+    let line = if cone.is_some() {
+        map.chord(&b.mesh, a, z)
+            .or_else(|_| map.chord_snapped(&b.mesh, a, z, 0.0))
+    } else {
+        map.chord_snapped(&b.mesh, a, z, 0.0)
+    }
+    .map_err(|e| fail(format!("cap of vertex {center}: chord {a}–{z}: {e}")))?;
+    let mark = b.mesh.edge_split_log().len();
+    let exact = EmbedOptions { snap: 0.0 };
+    let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &line, &exact)?;
+    super::disk::DiskMap::extend_uv(&b.mesh, &b.mesh.edge_split_log()[mark..], uv);
+    let before = b.curves.vertices.clone();
+    b.curves.sync(&b.mesh);
+    // Interior vertices of the chord must be new and must not have split another curve.
+    if let Some(&v) = chain[1..chain.len().saturating_sub(1)]
+        .iter()
+        .find(|v| before.contains(&v.0) || b.curves.vertices.contains(&v.0))
+    {
+        return Err(fail(format!(
+            "cap of vertex {center}: chord {a}–{z} touches another curve at {v}"
+        )));
+    }
+    b.curves.add(chain, false, CurveKind::Spoke);
+    Ok(())
+}
+
+/// Splits a cap into a ring of `n` quads around a central patch (one quad for `n = 4`, else
+/// `n / 2` quads around the extremum); see the caps step of [`build_layout`].
+fn split_cap_ring(
+    b: &mut Builder,
+    center: VertexId,
+    c: usize,
+    corners: &[VertexId],
+) -> Result<(), LayoutError> {
+    let n = corners.len();
+    let faces = cap_faces(b, center, c);
+    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
+        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+    let mut uv = map.global_uv();
+    let apex = map
+        .uv_of(center)
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
+    let targets = corners
+        .iter()
+        .map(|&p| map.uv_of(p))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+    // The ring must be convex around the extremum: consecutive corners less than half a turn
+    // apart as seen from it.
+    let ang: Vec<f64> = targets
+        .iter()
+        .map(|t| (t[1] - apex[1]).atan2(t[0] - apex[0]))
+        .collect();
+    // The corners' order may run either way around the map.
+    let ccw = (0..n)
+        .map(|i| (ang[(i + 1) % n] - ang[i]).rem_euclid(std::f64::consts::TAU))
+        .sum::<f64>()
+        < 1.5 * std::f64::consts::TAU;
+    for i in 0..n {
+        let d = ang[(i + 1) % n] - ang[i];
+        let gap = if ccw { d } else { -d }.rem_euclid(std::f64::consts::TAU);
+        if !(gap > 0.05 && gap < 0.9 * std::f64::consts::PI) {
+            return Err(fail(format!(
+                "cap of vertex {center}: corners {} and {} are {gap:.2} rad apart",
+                corners[i],
+                corners[(i + 1) % n]
+            )));
+        }
+    }
+    let mut ring = Vec::with_capacity(n);
+    for (&p, &t) in corners.iter().zip(&targets) {
+        let faces = cap_faces(b, center, c);
+        let r = insert_ring_point(&mut b.mesh, &faces, &mut uv, apex, t).ok_or_else(|| {
+            fail(format!(
+                "cap of vertex {center}: no room for a ring point towards corner {p}"
+            ))
+        })?;
+        ring.push(r);
+    }
+    for i in 0..n {
+        embed_cap_chord(b, center, c, &mut uv, ring[i], corners[i], None)?;
+    }
+    for i in 0..n {
+        embed_cap_chord(b, center, c, &mut uv, ring[i], ring[(i + 1) % n], None)?;
+    }
+    if n >= 6 {
+        for i in (0..n).step_by(2) {
+            embed_cap_chord(b, center, c, &mut uv, center, ring[i], None)?;
+        }
+    }
+    // Exact chords may pass very close to vertices: no sliver below the layout's limit.
+    let (lo, hi) = b.mesh.bounding_box();
+    let diag2 = (0..3)
+        .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
+        .sum::<f64>();
+    if let Some(f) = cap_faces(b, center, c)
+        .into_iter()
+        .find(|&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
+    {
+        return Err(fail(format!(
+            "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
+        )));
+    }
+    Ok(())
+}
+
+/// Splits a cap by spokes from the extremum to every other corner (the paper's split), as
+/// chords of one centred map, each snapping only inside its own cone.
+fn split_cap_spokes(
+    b: &mut Builder,
+    center: VertexId,
+    c: usize,
+    corners: &[VertexId],
+) -> Result<(), LayoutError> {
+    let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
+    let faces = cap_faces(b, center, c);
+    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
+        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+    let mut uv = map.global_uv();
+    let apex = map
+        .uv_of(center)
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
+    let targets = spokes
+        .iter()
+        .map(|&p| map.uv_of(p))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+    let cones = super::disk::chord_cones(apex, &targets);
+    for (i, &p) in spokes.iter().enumerate() {
+        embed_cap_chord(b, center, c, &mut uv, center, p, Some(cones[i]))?;
+    }
+    Ok(())
+}
+
+/// Fraction of the way from the extremum to a corner at which its ring point goes.
+const RING_RADIUS: f64 = 0.5;
+
+/// Inserts a vertex at the point `apex + ρ (corner − apex)` of the cap map (`ρ` near
+/// [`RING_RADIUS`], nudged so the point is well inside a face), splitting the face there;
+/// records its map position in `uv`.
+fn insert_ring_point(
+    mesh: &mut TriMesh,
+    faces: &[FaceId],
+    uv: &mut HashMap<u32, [f64; 2]>,
+    apex: [f64; 2],
+    corner: [f64; 2],
+) -> Option<VertexId> {
+    let area = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    };
+    let mut best: Option<(f64, FaceId, [f64; 3], [f64; 2])> = None;
+    for k in 0..15 {
+        let step = 0.02 * (k as u32).div_ceil(2) as f64;
+        let rho = if k % 2 == 0 {
+            RING_RADIUS + step
+        } else {
+            RING_RADIUS - step
+        };
+        let q = [
+            apex[0] + rho * (corner[0] - apex[0]),
+            apex[1] + rho * (corner[1] - apex[1]),
+        ];
+        for &f in faces {
+            let vs = mesh.face_vertices(f);
+            let (Some(&a), Some(&b), Some(&c)) =
+                (uv.get(&vs[0].0), uv.get(&vs[1].0), uv.get(&vs[2].0))
+            else {
+                continue;
+            };
+            let t = area(a, b, c);
+            if t == 0.0 || !t.is_finite() {
+                continue;
+            }
+            let w = [area(q, b, c) / t, area(a, q, c) / t, area(a, b, q) / t];
+            let m = w[0].min(w[1]).min(w[2]);
+            if m >= 0.0 {
+                if best.is_none_or(|x| m > x.0) {
+                    best = Some((m, f, w, q));
+                }
+                break;
+            }
+        }
+        if best.is_some_and(|x| x.0 >= 0.05) {
+            break;
+        }
+    }
+    let (m, f, w, q) = best?;
+    if !(m > 1e-6) {
+        return None;
+    }
+    let s = w[0] + w[1] + w[2];
+    let v = mesh.split_face(f, [w[0] / s, w[1] / s, w[2] / s]).ok()?;
+    uv.insert(v.0, q);
+    Some(v)
 }
 
 /// The faces of the cap around `center` bounded by contour `c`: flood fill from the faces at
