@@ -21,18 +21,16 @@ fn remesh(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::O
 }
 
 /// Meshes where the default mesh still has a quad corner with scaled Jacobian <= 0 (measured
-/// 2026-12-13 after the ring split of caps: rocker-arm -0.27, twirl -0.03, fertility -0.84,
-/// kitten -0.52, hand -0.015, horse -0.04). Causes: raw grid quads folded over thin parts or
+/// 2026-12-13 after the ring split of caps: rocker-arm -0.26, twirl -0.04, kitten -0.56,
+/// hand -0.09). Causes: raw grid quads folded over thin parts or
 /// strongly distorted octagons that the greedy repair cannot untangle. Asserted > -0.9 only;
 /// every other mesh must be > 0. The issue's "min scaled Jacobian > 0" is NOT met on these
 /// (issue 5 stays open).
 const NONPOSITIVE_JACOBIAN: &[&str] = &[
     "rocker-arm.obj",
     "twirl.off",
-    "fertility.off",
     "kitten.nf20k.off",
     "hand_closed.obj",
-    "horse.ply",
 ];
 
 /// Meshes where the default density (3000 quads) does not reach a Hausdorff distance under 1%

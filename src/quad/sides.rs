@@ -46,6 +46,8 @@ pub struct Chain {
     pub sides: Vec<u32>,
     /// Mean length of its sides.
     pub mean_length: f64,
+    /// Length of its longest side.
+    pub max_length: f64,
     /// Its subdivision count (≥ `min_count`).
     pub count: u64,
     /// Smallest count allowed: 2 for chains through the short (`d`) sides of an octagon, so
@@ -330,6 +332,7 @@ impl SideLayout {
                 chains.push(Chain {
                     sides: vec![],
                     mean_length: 0.0,
+                    max_length: 0.0,
                     count: 1,
                     min_count: 1,
                 });
@@ -355,6 +358,11 @@ impl SideLayout {
                 .map(|&g| sides[g as usize].length)
                 .sum::<f64>()
                 / ch.sides.len() as f64;
+            ch.max_length = ch
+                .sides
+                .iter()
+                .map(|&g| sides[g as usize].length)
+                .fold(0.0, f64::max);
         }
         let mut out = Self {
             sides,

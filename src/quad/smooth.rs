@@ -8,9 +8,9 @@
 //! lower the smallest scaled Jacobian of the quads around the vertex below both its current
 //! value and [`GOOD_JACOBIAN`], so smoothing never inverts or degrades the worst element it touches.
 
-use crate::mesh::TriMesh;
 use crate::mesh::bvh::Bvh;
 use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
+use crate::mesh::{FaceId, TriMesh};
 
 use super::extract::{QuadMesh, VertexKind};
 
@@ -120,7 +120,7 @@ pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
 }
 
 /// Sweeps of [`untangle`] at most.
-pub const UNTANGLE_SWEEPS: usize = 30;
+pub const UNTANGLE_SWEEPS: usize = 60;
 
 /// Repairs poorly shaped quads: every non-corner vertex of a quad whose smallest scaled
 /// Jacobian is below [`GOOD_JACOBIAN`] is moved, on the surface, to the best of a few
@@ -128,10 +128,61 @@ pub const UNTANGLE_SWEEPS: usize = 30;
 /// shrinking when nothing helps) if that raises the smallest scaled Jacobian of its quads.
 /// Quads that are already fine are never touched, so the grid of the chart maps is kept
 /// wherever it is good. Returns the number of vertices moved.
-pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
-    let faces = surface.face_indices();
+///
+/// `chart_faces` are the surface faces of every chart: only the charts holding poor quads
+/// are searched for closest points (vertices move less than a few edges).
+pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
+    // Charts with a poor quad (own normal only: cheap, before any search structure).
+    let mut poor: std::collections::BTreeSet<u32> = std::collections::BTreeSet::new();
+    for (qi, q) in quads.quads.iter().enumerate() {
+        if quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])) < 2.0 * GOOD_JACOBIAN {
+            poor.insert(quads.chart[qi]);
+        }
+    }
+    if poor.is_empty() {
+        return 0;
+    }
+    // Their neighbours too: a vertex on a side belongs to two charts.
+    let mut near = poor.clone();
+    for (qi, q) in quads.quads.iter().enumerate() {
+        if q.iter()
+            .any(|&v| quads.kind[v as usize] != VertexKind::Interior)
+            && poor.contains(&quads.chart[qi])
+        {
+            for &v in q {
+                near.insert(quads.chart[qi]);
+                let _ = v;
+            }
+        }
+    }
+    let mut side_charts: std::collections::HashMap<u32, Vec<u32>> = Default::default();
+    for (qi, q) in quads.quads.iter().enumerate() {
+        for &v in q {
+            if quads.kind[v as usize] != VertexKind::Interior {
+                side_charts.entry(v).or_default().push(quads.chart[qi]);
+            }
+        }
+    }
+    for cs in side_charts.values() {
+        if cs.iter().any(|c| poor.contains(c)) {
+            near.extend(cs.iter().copied());
+        }
+    }
+    let faces: Vec<[u32; 3]> = near
+        .iter()
+        .filter_map(|&c| chart_faces.get(c as usize))
+        .flatten()
+        .map(|&f| surface.face_vertices(f).map(|v| v.0))
+        .collect();
     let bvh = Bvh::new(surface.positions(), &faces);
-    let normals: Vec<[f64; 3]> = surface.face_ids().map(|f| surface.face_normal(f)).collect();
+    let normals: Vec<[f64; 3]> = faces
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| surface.position(crate::mesh::VertexId(i)));
+            let n = cross(sub(b, a), sub(c, a));
+            scale(n, 1.0 / norm(n).max(f64::MIN_POSITIVE))
+        })
+        .collect();
     let n = quads.positions.len();
     let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -175,7 +226,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
             .fold(f64::INFINITY, f64::min)
     };
     let mut moved = std::collections::HashSet::new();
-    // No vertex strays more than 1.5 times its shortest incident edge from where the chart map put it.
+    // No vertex strays more than 3 times its shortest incident edge from where the chart map put it.
     let origin = quads.positions.clone();
     let reach: Vec<f64> = (0..n)
         .map(|v| {
@@ -183,7 +234,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
                 .iter()
                 .map(|&w| norm(sub(origin[w as usize], origin[v])))
                 .fold(f64::INFINITY, f64::min);
-            if m.is_finite() { 1.5 * m } else { 0.0 }
+            if m.is_finite() { 3.0 * m } else { 0.0 }
         })
         .collect();
     for _ in 0..UNTANGLE_SWEEPS {
@@ -253,7 +304,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh) -> usize {
                     }
                     quads.positions[v] = q.point;
                     let m = local_min(&quads.positions, v);
-                    if m > best + 1e-9 {
+                    if m > best + 1e-3 {
                         best = m;
                         step_best = Some(q.point);
                     }
