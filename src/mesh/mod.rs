@@ -9,11 +9,13 @@
 //! - [`stats`]: the numbers `topchart info` prints.
 //! - [`surface_point`]: points on vertices, edges or faces.
 //! - [`bvh`]: closest points on a triangle set.
+//! - [`shapes`], [`implicit`]: generated shapes (marching tetrahedra for implicit ones).
 
 pub mod build;
 pub mod bvh;
 pub mod edit;
 pub mod ids;
+pub mod implicit;
 pub mod shapes;
 pub mod soup;
 pub mod stats;

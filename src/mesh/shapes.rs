@@ -159,17 +159,29 @@ pub fn subdivide_soup(mesh: &TriMesh, levels: u32) -> TriangleSoup {
     TriangleSoup::new(pos, tris)
 }
 
-/// A built-in shape by name (`tetrahedron`, `octahedron`, `sphere`, `torus`), for
-/// `builtin:NAME` mesh arguments.
+/// A built-in shape by name (`tetrahedron`, `octahedron`, `sphere`, `torus`, `bitorus`,
+/// `cactus`), for `builtin:NAME` mesh arguments.
 pub fn builtin(name: &str) -> Option<TriangleSoup> {
     Some(match name {
         "tetrahedron" => tetrahedron(),
         "octahedron" => octahedron(),
         "sphere" => icosphere(4),
         "torus" => torus(1.0, 0.4, 64, 24),
+        "bitorus" => super::implicit::bitorus(),
+        "cactus" => super::implicit::cactus(),
         _ => return None,
     })
 }
 
 /// Names accepted by [`builtin`].
-pub const BUILTIN_NAMES: &[&str] = &["sphere", "torus", "tetrahedron", "octahedron"];
+pub const BUILTIN_NAMES: &[&str] = &[
+    "sphere",
+    "torus",
+    "bitorus",
+    "cactus",
+    "tetrahedron",
+    "octahedron",
+];
+
+/// The shapes `topchart demo` remeshes (genus 2 and genus 0 with five protrusions).
+pub const DEMO_NAMES: &[&str] = &["bitorus", "cactus"];
