@@ -12,7 +12,8 @@
 //! 5. [`trace`]: contours and flow paths embedded as mesh edges.
 //! 6. [`chart`]: the layout of 4- and 8-sided charts.
 //! 7. [`quad`]: the conforming quad mesh.
-//! 8. [`pipeline`]: the stages glued together and their output files.
+//! 8. [`render`]: software-rendered pictures of an output folder.
+//! 9. [`pipeline`]: the stages glued together and their output files.
 //!
 //! See `ARCHITECTURE.md` for the full picture.
 #![warn(missing_docs)]
@@ -27,5 +28,6 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod quad;
+pub mod render;
 pub mod topology;
 pub mod trace;

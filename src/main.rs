@@ -71,7 +71,8 @@ enum Command {
     /// The whole pipeline: field, layout and a conforming pure-quad mesh.
     ///
     /// Writes DIR/charts.ply and DIR/layout.json (as `chart`, plus every chart's integer
-    /// rectangle), DIR/quads.obj and DIR/quads.ply (face property `chart`).
+    /// rectangle), DIR/quads.obj and DIR/quads.ply (face properties `chart` and the chart's
+    /// colour `red green blue`); with --render also the pictures (see `render`).
     Remesh {
         #[command(flatten)]
         run: RunArgs,
@@ -81,7 +82,97 @@ enum Command {
         layout: LayoutArgs,
         #[command(flatten)]
         quad: QuadArgs,
+        #[command(flatten)]
+        render: RenderArgs,
     },
+    /// Remesh two shapes generated here (a genus-2 bitorus and a cactus with five tips) and
+    /// draw their pictures: the quickest way to see what topchart does.
+    ///
+    /// Writes everything `remesh --render` writes into DIR/bitorus/ and DIR/cactus/.
+    Demo(DemoArgs),
+    /// Draw the pictures of an output folder of `chart` or `remesh`.
+    ///
+    /// Reads DIR/charts.ply, DIR/layout.json and (if present) DIR/quads.ply; writes
+    /// DIR/field-VIEW.png (the field as a colour map with iso-lines, maxima, minima and
+    /// saddles), DIR/charts-VIEW.png (charts one colour each, boundaries, corners; octagons
+    /// hatched) and DIR/quads-VIEW.png (quad edges, irregular vertices), VIEW = front, side
+    /// and top.
+    Render(RenderCmdArgs),
+}
+
+/// Picture size (shared by `remesh --render`, `demo` and `render`).
+#[derive(Args, Clone, Debug)]
+struct SizeArgs {
+    /// Width and height of the pictures in pixels (64 to 4096).
+    #[arg(long, default_value_t = 800, value_name = "PX")]
+    size: u32,
+}
+
+fn check_size(size: u32) -> Result<u32, Error> {
+    if (64..=4096).contains(&size) {
+        Ok(size)
+    } else {
+        Err(Error::Quad(topchart::quad::QuadError::Option(format!(
+            "--size {size} must be between 64 and 4096"
+        ))))
+    }
+}
+
+impl SizeArgs {
+    fn size(&self) -> Result<u32, Error> {
+        check_size(self.size)
+    }
+}
+
+#[derive(Args, Clone, Debug)]
+struct RenderArgs {
+    /// Also draw the pictures (PNG, see `topchart render --help`).
+    #[arg(long)]
+    render: bool,
+    /// Width and height of the pictures in pixels (64 to 4096).
+    #[arg(long, default_value_t = 800, value_name = "PX", requires = "render")]
+    size: u32,
+}
+
+impl RenderArgs {
+    fn size(&self) -> Result<u32, Error> {
+        check_size(self.size)
+    }
+}
+
+#[derive(Args, Clone, Debug)]
+struct DemoArgs {
+    /// Root of the output folders (one per shape).
+    #[arg(short, long, value_name = "DIR", default_value = "topchart-demo")]
+    output: PathBuf,
+    /// Overwrite results already in the output folders.
+    #[arg(long)]
+    force: bool,
+    /// Aim at about N quads per shape (default 3000).
+    #[arg(long, value_name = "N")]
+    quads: Option<usize>,
+    /// Print the summaries as JSON (`{"output": DIR, "shapes": [...]}`).
+    #[arg(long)]
+    json: bool,
+    /// Print nothing but errors (and the JSON with --json).
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    render: SizeArgs,
+}
+
+#[derive(Args, Clone, Debug)]
+struct RenderCmdArgs {
+    /// Output folder of `chart` or `remesh`.
+    dir: PathBuf,
+    /// Overwrite pictures already in the folder.
+    #[arg(long)]
+    force: bool,
+    /// Print nothing but errors.
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    render: SizeArgs,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -118,9 +209,12 @@ struct RunArgs {
     /// Keep only the largest connected component of the input.
     #[arg(long)]
     largest_component: bool,
-    /// Print the summary as JSON.
+    /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Print nothing but errors (and the JSON with --json); no progress.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -178,6 +272,16 @@ struct FieldArgs {
 }
 
 impl FieldArgs {
+    /// The defaults, as if no field option were given.
+    fn default_args() -> Self {
+        #[derive(Parser)]
+        struct Defaults {
+            #[command(flatten)]
+            field: FieldArgs,
+        }
+        Defaults::parse_from(["topchart"]).field
+    }
+
     fn laplacian_name(&self) -> String {
         match self.laplacian {
             LaplacianKind::Clamped => "clamped",
@@ -351,7 +455,7 @@ fn field(run: &RunArgs, args: &FieldArgs) -> Result<ExitCode, Error> {
             "output": out.display().to_string(),
         });
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-    } else {
+    } else if !run.quiet {
         println!(
             "{}: {} vertices, genus {}",
             mesh,
@@ -447,7 +551,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
             "output": out.display().to_string(),
         });
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-    } else {
+    } else if !run.quiet {
         println!(
             "{mesh}: {} charts ({quads} quads, {octagons} octagons) on {} refined vertices",
             layout.charts.len(),
@@ -496,104 +600,388 @@ fn quad_options(a: &QuadArgs) -> Result<topchart::quad::QuadOptions, Error> {
     })
 }
 
-fn remesh(
-    run: &RunArgs,
-    fargs: &FieldArgs,
-    largs: &LayoutArgs,
-    qargs: &QuadArgs,
-) -> Result<ExitCode, Error> {
+/// Stage-by-stage progress on stderr: a spinner with the current stage, shown only when
+/// stderr is a terminal, the input is large and `--quiet` is not given.
+struct Progress(Option<indicatif::ProgressBar>);
+
+/// Inputs with at least this many faces get progress output.
+const LARGE_FACES: usize = 20_000;
+
+impl Progress {
+    fn new(show: bool) -> Self {
+        use std::io::IsTerminal;
+        if !(show && std::io::stderr().is_terminal()) {
+            return Progress(None);
+        }
+        let bar = indicatif::ProgressBar::new_spinner();
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {elapsed:>3} {msg}") {
+            bar.set_style(style);
+        }
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        Progress(Some(bar))
+    }
+
+    fn stage(&self, what: &str) {
+        if let Some(b) = &self.0 {
+            b.set_message(what.to_string());
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.0 {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// Everything one remesh run needs.
+struct RemeshJob<'a> {
+    mesh: &'a str,
+    out: &'a std::path::Path,
+    force: bool,
+    largest_component: bool,
+    cfg: FieldConfig,
+    laplacian: String,
+    lopts: topchart::chart::LayoutOptions,
+    qopts: topchart::quad::QuadOptions,
+    /// Picture size, when pictures are wanted.
+    render: Option<u32>,
+    /// Whether progress may be shown.
+    progress: bool,
+}
+
+/// The remesh pipeline (shared by `remesh` and `demo`): runs every stage, writes the files
+/// (and pictures) and returns the summary (what `--json` prints).
+fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     use topchart::chart::ChartKind;
-    let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
     let t0 = std::time::Instant::now();
-    let cfg = field_config(fargs)?;
-    let lopts = layout_options(largs)?;
-    let qopts = quad_options(qargs)?;
-    let input = pipeline::load(mesh, run.largest_component)?;
-    let topo = pipeline::topology(&input.mesh, &cfg)?;
-    let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
-    let quad = topchart::quad::quadrangulate(&layout, &qopts)?;
+    let input = pipeline::load(job.mesh, job.largest_component)?;
+    let load_s = t0.elapsed().as_secs_f64();
+    let progress = Progress::new(job.progress && input.mesh.face_count() >= LARGE_FACES);
+    progress.stage("field, critical points and Reeb graph");
+    let topo = pipeline::topology(&input.mesh, &job.cfg)?;
+    progress.stage("charts (contours, rhombi, flow paths, T-junction removal)");
+    let layout = topchart::chart::build_layout(&input.mesh, &topo, &job.lopts)?;
+    progress.stage("quad mesh");
+    let quad = topchart::quad::quadrangulate(&layout, &job.qopts)?;
+    progress.stage("quality and Hausdorff distance");
+    let t_q = std::time::Instant::now();
     let quality = topchart::quad::quad_quality(&quad.mesh);
-    pipeline::prepare_output_dir(
-        out,
-        &["charts.ply", "layout.json", "quads.obj", "quads.ply"],
-        run.force,
-    )?;
+    let quad_tris = pipeline::quad_triangles(&quad.mesh.quads);
+    let input_tris = input.mesh.face_indices();
+    let hd = pipeline::hausdorff(
+        (&quad.mesh.positions, &quad_tris),
+        (input.mesh.positions(), &input_tris),
+    );
+    let quality_s = t_q.elapsed().as_secs_f64();
+    progress.stage("writing files");
+    let mut files: Vec<String> = ["quads.obj", "quads.ply", "charts.ply", "layout.json"]
+        .map(String::from)
+        .to_vec();
+    let pictures = if job.render.is_some() {
+        topchart::render::file_names(true)
+    } else {
+        vec![]
+    };
+    let mut expected: Vec<&str> = files.iter().map(String::as_str).collect();
+    expected.extend(pictures.iter().map(String::as_str));
+    pipeline::prepare_output_dir(job.out, &expected, job.force)?;
     let params = pipeline::LayoutParameters {
         field: topo.field.name.clone(),
-        laplacian: fargs.laplacian_name(),
-        a: lopts.contours.a,
-        b: lopts.contours.b,
-        bins: lopts.contours.bins,
-        d: lopts.d,
-        persistence: cfg
+        laplacian: job.laplacian.clone(),
+        a: job.lopts.contours.a,
+        b: job.lopts.contours.b,
+        bins: job.lopts.contours.bins,
+        d: job.lopts.d,
+        persistence: job
+            .cfg
             .persistence
-            .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
+            .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
     };
     let t_write = std::time::Instant::now();
-    pipeline::write_quad_outputs(out, &quad)?;
-    let total_before_layout = t0.elapsed().as_secs_f64();
+    pipeline::write_quad_outputs(job.out, &quad, &layout)?;
     pipeline::write_layout_outputs_with(
-        out,
+        job.out,
         &input.mesh,
         &topo,
         &layout,
         &params,
         Some(&quad),
-        total_before_layout,
+        t0.elapsed().as_secs_f64(),
     )?;
     let write_s = t_write.elapsed().as_secs_f64();
+    let mut render_s = 0.0;
+    if let Some(size) = job.render {
+        progress.stage("pictures");
+        let t_r = std::time::Instant::now();
+        topchart::render::render_dir(job.out, size as usize)?;
+        render_s = t_r.elapsed().as_secs_f64();
+    }
+    progress.finish();
+    files.extend(pictures.iter().cloned());
     let total = t0.elapsed().as_secs_f64();
     let octagons = layout
         .charts
         .iter()
         .filter(|c| c.kind == ChartKind::Octagon)
         .count();
-    let quads_k = layout.charts.len() - octagons;
+    let (nmin, nmax, nsad) = critical::count(&topo.critical_points);
+    let st = &input.stats;
+    Ok(serde_json::json!({
+        "mesh": job.mesh,
+        "output": job.out.display().to_string(),
+        "input": {
+            "vertices": input.mesh.vertex_count(),
+            "faces": input.mesh.face_count(),
+            "edges": st.edges,
+            "euler_characteristic": input.mesh.euler_characteristic(),
+            "genus": (2 - input.mesh.euler_characteristic()) / 2,
+            "unreferenced_vertices_dropped": st.unreferenced_vertices,
+            "bbox_diagonal": st.bbox_diagonal,
+            "edge_length_mean": st.edge_mean,
+            "min_angle_deg": st.min_angle_deg,
+        },
+        "field": {
+            "name": topo.field.name,
+            "laplacian": job.laplacian,
+            "persistence": params.persistence,
+            "simplification": topo.simplification,
+        },
+        "critical_points": {"maxima": nmax, "minima": nmin, "saddles": nsad},
+        "reeb_graph": {
+            "nodes": topo.reeb.nodes.len(),
+            "arcs": topo.reeb.arcs.len(),
+            "loops": topo.reeb.loops(),
+        },
+        "charts": layout.charts.len(),
+        "quad_charts": layout.charts.len() - octagons,
+        "octagons": octagons,
+        "quads": quad.mesh.quads.len(),
+        "vertices": quad.mesh.positions.len(),
+        "edge_length": quad.edge_length,
+        "irregular_vertices": quality.irregular_vertices,
+        "quality": quality,
+        "hausdorff": hd,
+        "timings_s": {
+            "load": load_s,
+            "field": topo.field_seconds,
+            "reeb": topo.reeb_seconds,
+            "chart": layout.chart_seconds,
+            "t_removal": layout.t_removal_seconds,
+            "quad": quad.seconds,
+            "quality": quality_s,
+            "write": write_s,
+            "render": render_s,
+            "total": total,
+        },
+        "files": files,
+        "pictures": pictures,
+    }))
+}
+
+/// The human-readable summary of a remesh run.
+fn print_remesh_summary(v: &serde_json::Value) {
+    let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
+    let t = &v["timings_s"];
+    println!(
+        "{}: {} vertices, {} faces, genus {}; field {}: {} maxima, {} minima, {} saddles",
+        v["mesh"].as_str().unwrap_or(""),
+        v["input"]["vertices"],
+        v["input"]["faces"],
+        v["input"]["genus"],
+        v["field"]["name"].as_str().unwrap_or(""),
+        v["critical_points"]["maxima"],
+        v["critical_points"]["minima"],
+        v["critical_points"]["saddles"],
+    );
+    println!(
+        "{} charts ({} quads, {} octagons) -> {} quads, {} vertices ({} irregular), edge length {:.4}",
+        v["charts"],
+        v["quad_charts"],
+        v["octagons"],
+        v["quads"],
+        v["vertices"],
+        v["irregular_vertices"],
+        f(&v["edge_length"])
+    );
+    println!(
+        "quality: |angle - 90| mean {:.1} deg, 95% {:.1} deg; min scaled Jacobian {:.3}; \
+         Hausdorff distance {:.2}% of the diagonal",
+        f(&v["quality"]["mean_angle_deviation_deg"]),
+        f(&v["quality"]["p95_angle_deviation_deg"]),
+        f(&v["quality"]["min_scaled_jacobian"]),
+        100.0 * f(&v["hausdorff"]["relative"])
+    );
+    println!(
+        "time: load {:.3} s, field {:.3} s, Reeb {:.3} s, charts {:.3} s, T-junctions {:.3} s, \
+         quads {:.3} s, quality {:.3} s, write {:.3} s{}, total {:.3} s",
+        f(&t["load"]),
+        f(&t["field"]),
+        f(&t["reeb"]),
+        f(&t["chart"]),
+        f(&t["t_removal"]),
+        f(&t["quad"]),
+        f(&t["quality"]),
+        f(&t["write"]),
+        if f(&t["render"]) > 0.0 {
+            format!(", pictures {:.3} s", f(&t["render"]))
+        } else {
+            String::new()
+        },
+        f(&t["total"])
+    );
+}
+
+/// `DIR/{a, b, c}` for a list of files in one directory.
+fn file_list(dir: &str, files: &[serde_json::Value]) -> String {
+    let names: Vec<&str> = files.iter().filter_map(|x| x.as_str()).collect();
+    format!("{}/{{{}}}", dir.trim_end_matches('/'), names.join(", "))
+}
+
+fn remesh(
+    run: &RunArgs,
+    fargs: &FieldArgs,
+    largs: &LayoutArgs,
+    qargs: &QuadArgs,
+    rargs: &RenderArgs,
+) -> Result<ExitCode, Error> {
+    let job = RemeshJob {
+        mesh: &run.mesh,
+        out: &run.output,
+        force: run.force,
+        largest_component: run.largest_component,
+        cfg: field_config(fargs)?,
+        laplacian: fargs.laplacian_name(),
+        lopts: layout_options(largs)?,
+        qopts: quad_options(qargs)?,
+        render: rargs.render.then_some(rargs.size()?),
+        progress: !run.quiet,
+    };
+    let v = run_remesh(&job)?;
     if run.json {
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else if !run.quiet {
+        print_remesh_summary(&v);
+        let files: Vec<serde_json::Value> = v["files"]
+            .as_array()
+            .map(|a| a.iter().take(4).cloned().collect())
+            .unwrap_or_default();
+        let out = run.output.display().to_string();
+        println!("wrote {}", file_list(&out, &files));
+        if rargs.render {
+            println!(
+                "pictures {}/{{field,charts,quads}}-{{front,side,top}}.png",
+                out.trim_end_matches('/')
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn demo(args: &DemoArgs) -> Result<ExitCode, Error> {
+    let size = args.render.size()?;
+    let mut summaries = Vec::new();
+    if !args.quiet && !args.json {
+        println!(
+            "topchart demo: remeshing {} shapes generated here (no input files needed)",
+            topchart::mesh::shapes::DEMO_NAMES.len()
+        );
+    }
+    for name in topchart::mesh::shapes::DEMO_NAMES {
+        let spec = format!("builtin:{name}");
+        let out = args.output.join(name);
+        let job = RemeshJob {
+            mesh: &spec,
+            out: &out,
+            force: args.force,
+            largest_component: false,
+            cfg: field_config(&FieldArgs::default_args())?,
+            laplacian: "clamped".into(),
+            lopts: topchart::chart::LayoutOptions::default(),
+            qopts: quad_options(&QuadArgs {
+                edge_length: None,
+                quads: args.quads,
+                smooth: 0,
+                no_repair: false,
+            })?,
+            render: Some(size),
+            progress: !args.quiet,
+        };
+        let v = run_remesh(&job)?;
+        if !args.quiet && !args.json {
+            let dir = out.display().to_string();
+            let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
+            println!(
+                "\n{name} (genus {}, {} triangles): {} charts ({} quads, {} octagons) -> {} quads, \
+                 {} irregular vertices; Hausdorff {:.2}% of the diagonal; {:.2} s",
+                v["input"]["genus"],
+                v["input"]["faces"],
+                v["charts"],
+                v["quad_charts"],
+                v["octagons"],
+                v["quads"],
+                v["irregular_vertices"],
+                100.0 * f(&v["hausdorff"]["relative"]),
+                f(&v["timings_s"]["total"])
+            );
+            let files: Vec<serde_json::Value> = v["files"]
+                .as_array()
+                .map(|a| a.iter().take(4).cloned().collect())
+                .unwrap_or_default();
+            println!("  files     {}", file_list(&dir, &files));
+            println!(
+                "  pictures  {}/{{field,charts,quads}}-{{front,side,top}}.png",
+                dir.trim_end_matches('/')
+            );
+        }
+        summaries.push(v);
+    }
+    if args.json {
         let v = serde_json::json!({
-            "charts": layout.charts.len(), "quad_charts": quads_k, "octagons": octagons,
-            "quads": quad.mesh.quads.len(), "vertices": quad.mesh.positions.len(),
-            "edge_length": quad.edge_length,
-            "quality": quality,
-            "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
-                "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
-                "quad": quad.seconds, "write": write_s, "total": total},
-            "output": out.display().to_string(),
+            "output": args.output.display().to_string(),
+            "shapes": summaries,
         });
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-    } else {
+    } else if !args.quiet {
         println!(
-            "{mesh}: {} charts ({quads_k} quads, {octagons} octagons) -> {} quads, {} vertices \
-             ({} irregular), edge length {:.4}",
-            layout.charts.len(),
-            quad.mesh.quads.len(),
-            quad.mesh.positions.len(),
-            quality.irregular_vertices,
-            quad.edge_length
+            "\nOpen the PNGs in any image viewer, quads.obj or charts.ply in MeshLab or Blender \
+             (faces carry their chart's colour).\nYour own mesh: topchart remesh MESH -o DIR --render"
         );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn render(args: &RenderCmdArgs) -> Result<ExitCode, Error> {
+    let size = args.render.size()?;
+    let has_quads = args.dir.join("quads.ply").exists();
+    let names = topchart::render::file_names(has_quads);
+    let expected: Vec<&str> = names.iter().map(String::as_str).collect();
+    if !args.dir.join("charts.ply").exists() {
+        return Err(Error::Render(topchart::render::RenderError::Missing(
+            args.dir.join("charts.ply").display().to_string(),
+        )));
+    }
+    if !args.force && expected.iter().any(|f| args.dir.join(f).exists()) {
+        return Err(Error::OutputExists(args.dir.display().to_string()));
+    }
+    let written = topchart::render::render_dir(&args.dir, size as usize)?;
+    if !args.quiet {
+        let names: Vec<serde_json::Value> = written
+            .iter()
+            .filter_map(|p| {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().to_string().into())
+            })
+            .collect();
         println!(
-            "quality: |angle - 90| mean {:.1} deg, 95% {:.1} deg; min scaled Jacobian {:.3}",
-            quality.mean_angle_deviation_deg,
-            quality.p95_angle_deviation_deg,
-            quality.min_scaled_jacobian
-        );
-        println!(
-            "time: field {:.3} s, Reeb {:.3} s, charts {:.3} s, T-junctions {:.3} s, quads {:.3} s, \
-             write {:.3} s, total {:.3} s",
-            topo.field_seconds,
-            topo.reeb_seconds,
-            layout.chart_seconds,
-            layout.t_removal_seconds,
-            quad.seconds,
-            write_s,
-            total
-        );
-        println!(
-            "wrote {}, {}, {} and {}",
-            out.join("quads.obj").display(),
-            out.join("quads.ply").display(),
-            out.join("charts.ply").display(),
-            out.join("layout.json").display()
+            "wrote {}",
+            file_list(&args.dir.display().to_string(), &names)
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -645,7 +1033,10 @@ fn main() -> ExitCode {
             field: f,
             layout,
             quad,
-        } => remesh(run, f, layout, quad),
+            render: r,
+        } => remesh(run, f, layout, quad, r),
+        Command::Demo(args) => demo(args),
+        Command::Render(args) => render(args),
     };
     match result {
         Ok(code) => code,

@@ -35,6 +35,9 @@ pub enum Error {
     /// Quad meshing failed.
     #[error("{0}")]
     Quad(#[from] crate::quad::QuadError),
+    /// Rendering the pictures failed.
+    #[error("{0}")]
+    Render(#[from] crate::render::RenderError),
     /// An unknown `builtin:` shape.
     #[error("unknown built-in mesh '{0}' (known: {known})", known = shapes::BUILTIN_NAMES.join(", "))]
     UnknownBuiltin(String),
@@ -63,6 +66,7 @@ impl Error {
                 crate::quad::QuadError::Option(_) | crate::quad::QuadError::TooMany { .. }
             ),
             Error::OutputExists(_) | Error::OutputDir { .. } => true,
+            Error::Render(e) => !matches!(e, crate::render::RenderError::Png { .. }),
         }
     }
 }
@@ -369,9 +373,14 @@ pub fn write_layout_outputs_with(
     let faces = m.face_indices();
     let chart: Vec<i32> = layout.chart_of_face.iter().map(|&c| c as i32).collect();
     let f = m.attribute(crate::chart::layout::F).unwrap_or(&[]).to_vec();
+    let octagon = octagon_flags(layout);
+    let [red, green, blue] = chart_colours(&layout.chart_of_face, &octagon);
     let out = PlyOut::new(m.positions(), &faces)
         .vertex_property("f", PlyValues::F64(&f))
-        .face_property("chart", PlyValues::I32(&chart));
+        .face_property("chart", PlyValues::I32(&chart))
+        .face_property("red", PlyValues::U8(&red))
+        .face_property("green", PlyValues::U8(&green))
+        .face_property("blue", PlyValues::U8(&blue));
     let chi = input.euler_characteristic();
     let json = LayoutJson {
         format: "topchart-layout",
@@ -452,13 +461,145 @@ pub fn write_layout_outputs_with(
     Ok(())
 }
 
+/// Whether each chart (by id) is an octagon.
+pub fn octagon_flags(layout: &crate::chart::Layout) -> Vec<bool> {
+    let n = layout
+        .charts
+        .iter()
+        .map(|c| c.id as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut o = vec![false; n];
+    for c in &layout.charts {
+        o[c.id as usize] = c.kind == crate::chart::ChartKind::Octagon;
+    }
+    o
+}
+
+/// Per-face `red`, `green`, `blue` of faces with the given charts (the palette of the
+/// pictures: [`crate::render::colour::chart_colour`]).
+fn chart_colours(chart_of_face: &[u32], octagon: &[bool]) -> [Vec<u8>; 3] {
+    let mut rgb = [
+        Vec::with_capacity(chart_of_face.len()),
+        Vec::with_capacity(chart_of_face.len()),
+        Vec::with_capacity(chart_of_face.len()),
+    ];
+    for &c in chart_of_face {
+        let col = crate::render::colour::chart_colour_u8(
+            c,
+            octagon.get(c as usize).copied().unwrap_or(false),
+        );
+        for k in 0..3 {
+            rgb[k].push(col[k]);
+        }
+    }
+    rgb
+}
+
 /// Writes `quads.obj` (1-based, the input's orientation) and `quads.ply` (int face property
-/// `chart`).
-pub fn write_quad_outputs(dir: &Path, q: &crate::quad::Quadrangulation) -> Result<(), Error> {
+/// `chart`, uchar `red green blue`: the chart's colour; `layout` tells octagons apart).
+pub fn write_quad_outputs(
+    dir: &Path,
+    q: &crate::quad::Quadrangulation,
+    layout: &crate::chart::Layout,
+) -> Result<(), Error> {
     let m = &q.mesh;
     let chart: Vec<i32> = m.chart.iter().map(|&c| c as i32).collect();
-    let out = PlyOut::new(&m.positions, &m.quads).face_property("chart", PlyValues::I32(&chart));
+    let [red, green, blue] = chart_colours(&m.chart, &octagon_flags(layout));
+    let out = PlyOut::new(&m.positions, &m.quads)
+        .face_property("chart", PlyValues::I32(&chart))
+        .face_property("red", PlyValues::U8(&red))
+        .face_property("green", PlyValues::U8(&green))
+        .face_property("blue", PlyValues::U8(&blue));
     crate::io::write_obj(&dir.join("quads.obj"), &m.positions, &m.quads)?;
     crate::io::write_ply(&dir.join("quads.ply"), &out, Default::default())?;
     Ok(())
+}
+
+/// Two-sided distance between two triangle sets.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Hausdorff {
+    /// Largest distance from a sample of the first set to the second.
+    pub forward: f64,
+    /// Largest distance from a sample of the second set to the first.
+    pub backward: f64,
+    /// The larger of the two.
+    pub distance: f64,
+    /// Bounding-box diagonal of the second set (the reference).
+    pub diagonal: f64,
+    /// `distance / diagonal`.
+    pub relative: f64,
+}
+
+/// Samples of a triangle: its corners, edge midpoints and centroid.
+fn samples(positions: &[[f64; 3]], t: &[u32; 3]) -> [[f64; 3]; 7] {
+    let p = t.map(|i| positions.get(i as usize).copied().unwrap_or([0.0; 3]));
+    let mid = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|k| (a[k] + b[k]) / 2.0);
+    let c = std::array::from_fn(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0);
+    [
+        p[0],
+        p[1],
+        p[2],
+        mid(p[0], p[1]),
+        mid(p[1], p[2]),
+        mid(p[2], p[0]),
+        c,
+    ]
+}
+
+fn one_way(from: (&[[f64; 3]], &[[u32; 3]]), to: &crate::mesh::bvh::Bvh) -> f64 {
+    use rayon::prelude::*;
+    from.1
+        .par_iter()
+        .map(|t| {
+            samples(from.0, t)
+                .iter()
+                .filter_map(|&p| to.closest(p))
+                .map(|c| c.distance_squared)
+                .fold(0.0, f64::max)
+        })
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
+}
+
+/// Two-sided (sampled) Hausdorff distance between the triangles `a` and the reference `b`:
+/// corners, edge midpoints and centroids of every triangle of one set against exact
+/// closest points on the other ([`crate::mesh::bvh::Bvh`]), both ways.
+pub fn hausdorff(a: (&[[f64; 3]], &[[u32; 3]]), b: (&[[f64; 3]], &[[u32; 3]])) -> Hausdorff {
+    let bvh_a = crate::mesh::bvh::Bvh::new(a.0, a.1);
+    let bvh_b = crate::mesh::bvh::Bvh::new(b.0, b.1);
+    let forward = one_way(a, &bvh_b);
+    let backward = one_way(b, &bvh_a);
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in b.0 {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let diagonal = if lo[0].is_finite() {
+        ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt()
+    } else {
+        0.0
+    };
+    let distance = forward.max(backward);
+    Hausdorff {
+        forward,
+        backward,
+        distance,
+        diagonal,
+        relative: if diagonal > 0.0 {
+            distance / diagonal
+        } else {
+            0.0
+        },
+    }
+}
+
+/// Quads split into two triangles each (along the 0–2 diagonal).
+pub fn quad_triangles(quads: &[[u32; 4]]) -> Vec<[u32; 3]> {
+    quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect()
 }

@@ -116,7 +116,13 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), IoError> {
     atomic::write_atomic(path, |w| std::io::Write::write_all(w, text.as_bytes()))
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
+/// Write a binary file (e.g. a PNG) atomically, like the mesh writers.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    atomic::write_atomic(path, |w| std::io::Write::write_all(w, bytes))
+}
+
+/// Read a whole file, naming it in the error.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
     std::fs::read(path).map_err(|error| IoError::Os {
         path: path.to_path_buf(),
         error,
