@@ -135,19 +135,31 @@ impl Defect {
     /// What a user can do about it.
     pub fn hint(&self) -> &'static str {
         match self {
-            Defect::Empty => "the file holds no triangles",
-            Defect::IndexOutOfRange { .. } => "the file is corrupt or truncated",
+            Defect::Empty => {
+                "check that the file is a triangle mesh (.obj .off .ply .stl) with faces"
+            }
+            Defect::IndexOutOfRange { .. } => {
+                "the file is corrupt or truncated: export it again from the program that made it"
+            }
             Defect::BadPolygon { .. } => "triangulate the polygons in a modelling tool first",
-            Defect::NonFinite { .. } => "fix or remove the vertex",
+            Defect::NonFinite { .. } => {
+                "fix or delete that vertex and its faces in a modelling tool, then export again"
+            }
             Defect::RepeatedVertex { .. } | Defect::ZeroArea { .. } => {
                 "remove degenerate faces (e.g. MeshLab: Remove Zero Area Faces)"
             }
-            Defect::DuplicateFace { .. } => "remove duplicate faces",
+            Defect::DuplicateFace { .. } => {
+                "remove duplicate faces (e.g. MeshLab: Remove Duplicate Faces)"
+            }
             Defect::NonManifoldEdge { .. } | Defect::NonManifoldVertex { .. } => {
                 "repair the mesh to a 2-manifold (e.g. MeshLab: Repair Non Manifold)"
             }
-            Defect::InconsistentOrientation { .. } => "re-orient faces consistently",
-            Defect::Open { .. } => "close the holes (topchart needs a closed surface)",
+            Defect::InconsistentOrientation { .. } => {
+                "re-orient the faces consistently (e.g. MeshLab: Re-Orient all faces coherently)"
+            }
+            Defect::Open { .. } => {
+                "close the holes (e.g. MeshLab: Close Holes); topchart needs a closed surface"
+            }
             Defect::Components { .. } => {
                 "run on each component separately, or pass --largest-component"
             }

@@ -518,7 +518,8 @@ pub fn render(scene: &Scene, picture: Picture, view: View, size: usize) -> (usiz
     let light = Light::new(&cam);
     let mut canvas = Canvas::new(big, BACKGROUND);
     let bias = (cam.depth_extent * 0.006) as f32;
-    let px = (2.0 * s).round().max(1.0) as usize;
+    // Glyph pixels: 2 px at 800 px, never under 1.5 px (captions stay readable when small).
+    let px = (2.0 * s).round().max(3.0) as usize;
     let marker = |canvas: &mut Canvas, p: [f64; 3], fill: Rgb, outline: Rgb, r: f32| {
         canvas.disc(cam.project(p), r * s, 1.6 * s, fill, outline, bias * 3.0);
     };
@@ -675,7 +676,7 @@ pub fn render(scene: &Scene, picture: Picture, view: View, size: usize) -> (usiz
                     px,
                     chart_colour(0, true),
                     INK,
-                    "octagon: 8 corners, around a saddle (hatched)",
+                    "octagon (at a saddle, hatched)",
                 );
             }
         }
