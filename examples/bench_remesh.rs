@@ -45,7 +45,7 @@ fn main() {
             let dir = std::env::temp_dir().join(format!("bench-remesh-{}", std::process::id()));
             let _ = std::fs::create_dir_all(&dir);
             let tw = Instant::now();
-            pipeline::write_quad_outputs(&dir, &q).expect("write");
+            pipeline::write_quad_outputs(&dir, &q, &layout).expect("write");
             let write = tw.elapsed().as_secs_f64();
             let _ = std::fs::remove_dir_all(&dir);
             let total = t0.elapsed().as_secs_f64();
