@@ -346,3 +346,49 @@ fn field_cli_writes_field_ply_and_reeb_json() {
         assert_fails_cleanly(&["field", torus.to_str().unwrap()], &dir.join("bad"), &args);
     }
 }
+
+/// The tip detector (default `--extrema auto`) finds the protrusions: the five fingertips and
+/// the wrist of hand_closed.obj, the four hooves and the nose of horse.ply. Reference points
+/// were checked by eye on a plot of the meshes (horse.ply has no protruding tail; its ears
+/// only show up below the default prominence, at 0.02).
+#[test]
+fn tips_are_the_fingertips_and_the_hooves() {
+    use topchart::topology::tips::{TipOptions, protrusion_tips};
+    let cases: &[(&str, &[[f64; 3]])] = &[
+        (
+            "hand_closed.obj",
+            &[
+                [-0.019, 0.011, 0.022], // wrist
+                [0.048, 0.937, 0.038],  // middle finger
+                [-0.128, 0.896, 0.050], // index
+                [0.181, 0.845, 0.057],  // ring
+                [0.311, 0.669, 0.104],  // little finger
+                [-0.402, 0.544, 0.143], // thumb
+            ],
+        ),
+        (
+            "horse.ply",
+            &[
+                [-0.0033, -0.0845, -0.0758], // hind hooves
+                [0.0324, -0.0635, -0.0748],
+                [-0.0048, 0.0429, -0.0764], // front hooves
+                [0.0305, 0.0180, -0.0754],
+                [-0.0401, 0.0903, 0.0387], // nose
+            ],
+        ),
+    ];
+    for &(file, refs) in cases {
+        let m = mesh(file);
+        let (lo, hi) = m.bounding_box();
+        let diag = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+        let tips = protrusion_tips(&m, &TipOptions::default());
+        assert_eq!(tips.len(), refs.len(), "{file}: {tips:?}");
+        for r in refs {
+            let near = tips.iter().any(|t| {
+                let p = m.position(t.vertex);
+                (0..3).map(|k| (p[k] - r[k]).powi(2)).sum::<f64>().sqrt() < 0.05 * diag
+            });
+            assert!(near, "{file}: no tip near {r:?}");
+        }
+    }
+}
