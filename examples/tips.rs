@@ -19,7 +19,10 @@ fn main() {
         opts.prominence = p;
         opts.max_tips = 20;
     }
-    for t in topchart::topology::tips::protrusion_tips(&input.mesh, &opts) {
+    let t0 = std::time::Instant::now();
+    let tips = topchart::topology::tips::protrusion_tips(&input.mesh, &opts);
+    eprintln!("{:.3} s", t0.elapsed().as_secs_f64());
+    for t in tips {
         let p = input.mesh.position(t.vertex);
         println!(
             "{} {:.4} {:.4} {:.4} prominence {:.3}",

@@ -22,6 +22,7 @@
 // Mesh code indexes several parallel arrays by the same element index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod chart;
 pub mod field;
 pub mod io;

@@ -90,6 +90,12 @@ enum Command {
     ///
     /// Writes everything `remesh --render` writes into DIR/bitorus/ and DIR/cactus/.
     Demo(DemoArgs),
+    /// Time every stage of the pipeline (median of several runs after a warm-up) against the
+    /// paper's Table 1 and one factorization + solve of the Laplacian.
+    ///
+    /// With no MESH: the good meshes of ../shared/meshes when that folder exists, else the
+    /// built-in demo shapes.
+    Bench(BenchArgs),
     /// Draw the pictures of an output folder of `chart` or `remesh`.
     ///
     /// Reads DIR/charts.ply, DIR/layout.json and (if present) DIR/quads.ply; writes
@@ -138,6 +144,22 @@ impl RenderArgs {
     fn size(&self) -> Result<u32, Error> {
         check_size(self.size)
     }
+}
+
+#[derive(Args, Clone, Debug)]
+struct BenchArgs {
+    /// Meshes (files or builtin:NAME).
+    meshes: Vec<String>,
+    /// Timed runs per mesh (after one warm-up run).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    runs: usize,
+    /// Also time horse.ply (or the first mesh) subdivided 1, 2 and 3 times (~4×, 16×, 64×
+    /// vertices).
+    #[arg(long)]
+    scaling: bool,
+    /// Print the rows as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -987,6 +1009,85 @@ fn render(args: &RenderCmdArgs) -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
+    if a.runs == 0 {
+        return Err(Error::Field(topchart::field::FieldError::Spec(
+            "--runs must be at least 1".into(),
+        )));
+    }
+    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+    let mut meshes = a.meshes.clone();
+    if meshes.is_empty() {
+        meshes = [
+            "cactus.off",
+            "rocker-arm.obj",
+            "twirl.off",
+            "sphere.obj",
+            "torus.obj",
+            "eight.off",
+            "fertility.off",
+            "kitten.nf20k.off",
+            "hand_closed.obj",
+            "horse.ply",
+            "armadillo.obj",
+        ]
+        .iter()
+        .map(|m| shared.join(m))
+        .filter(|p| p.exists())
+        .map(|p| p.display().to_string())
+        .collect();
+        if meshes.is_empty() {
+            meshes = vec!["builtin:bitorus".into(), "builtin:cactus".into()];
+        }
+    }
+    let mut rows = Vec::new();
+    for m in &meshes {
+        let input = pipeline::load(m, false)?;
+        let name = m.rsplit('/').next().unwrap_or(m).to_string();
+        let row = topchart::bench::bench_mesh(&input.mesh, &name, a.runs)?;
+        if !a.json {
+            eprintln!("{name}: total {:.3} s", row.total);
+        }
+        rows.push(row);
+    }
+    if a.scaling {
+        let base = meshes
+            .iter()
+            .find(|m| m.ends_with("horse.ply"))
+            .or(meshes.first())
+            .cloned()
+            .unwrap_or_else(|| "builtin:cactus".into());
+        let input = pipeline::load(&base, false)?;
+        let name = base.rsplit('/').next().unwrap_or(&base).to_string();
+        for level in 1..=3u32 {
+            let soup = topchart::mesh::shapes::subdivide_soup(&input.mesh, level);
+            let (mesh, _) = topchart::mesh::TriMesh::from_soup(&soup)?;
+            let row = topchart::bench::bench_mesh(&mesh, &format!("{name} ×4^{level}"), 1)?;
+            if !a.json {
+                eprintln!(
+                    "{} ({} V): total {:.3} s",
+                    row.mesh, row.vertices, row.total
+                );
+            }
+            rows.push(row);
+        }
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).unwrap_or_default()
+        );
+    } else {
+        println!(
+            "machine: {} threads; medians of {} runs after a warm-up; seconds\n",
+            std::thread::available_parallelism().map_or(0, |n| n.get()),
+            a.runs
+        );
+        print!("{}", topchart::bench::table(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Parses the command line; usage errors become one line on stderr (exit code 2).
 fn parse_cli() -> Result<Cli, ExitCode> {
     use clap::error::ErrorKind;
@@ -1036,6 +1137,7 @@ fn main() -> ExitCode {
             render: r,
         } => remesh(run, f, layout, quad, r),
         Command::Demo(args) => demo(args),
+        Command::Bench(args) => bench(args),
         Command::Render(args) => render(args),
     };
     match result {

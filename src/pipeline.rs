@@ -549,14 +549,23 @@ fn samples(positions: &[[f64; 3]], t: &[u32; 3]) -> [[f64; 3]; 7] {
 
 fn one_way(from: (&[[f64; 3]], &[[u32; 3]]), to: &crate::mesh::bvh::Bvh) -> f64 {
     use rayon::prelude::*;
+    // Max over samples of the distance to `to`: a sample matters only if nothing lies within
+    // the running maximum, which a cheap early-out query tells.
     from.1
-        .par_iter()
-        .map(|t| {
-            samples(from.0, t)
-                .iter()
-                .filter_map(|&p| to.closest(p))
-                .map(|c| c.distance_squared)
-                .fold(0.0, f64::max)
+        .par_chunks(1024)
+        .map(|chunk| {
+            let mut m2: f64 = 0.0;
+            for t in chunk {
+                for p in samples(from.0, t) {
+                    if to.any_within(p, m2) {
+                        continue;
+                    }
+                    if let Some(c) = to.closest(p) {
+                        m2 = m2.max(c.distance_squared);
+                    }
+                }
+            }
+            m2
         })
         .reduce(|| 0.0, f64::max)
         .sqrt()

@@ -897,6 +897,10 @@ pub fn build_layout(
     // ~180° chart corner on the contour) and no chart corner has a straight angle at the
     // extremum. All chords are straight segments of one map meeting only at their ends, traced
     // and embedded exactly (no snapping), so they can neither cross nor touch.
+    let t_caps = std::time::Instant::now();
+    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+        eprintln!("t-junction paths {:.3} s", t1.elapsed().as_secs_f64());
+    }
     let mut flat_centers: HashSet<u32> = HashSet::new();
     for &node in &cap_nodes {
         let c = cap_contour[&node];
@@ -931,6 +935,9 @@ pub fn build_layout(
                 split_cap_spokes(&mut b, center, c, &corners)?;
             }
         }
+    }
+    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+        eprintln!("cap splits {:.3} s", t_caps.elapsed().as_secs_f64());
     }
     let t_removal_seconds = t1.elapsed().as_secs_f64();
 

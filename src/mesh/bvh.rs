@@ -194,6 +194,36 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// Whether some triangle lies within squared distance `r2` of `p` (stops at the first
+    /// one found: much cheaper than [`Bvh::closest`] when the answer is yes).
+    pub fn any_within(&self, p: [f64; 3], r2: f64) -> bool {
+        if self.tris.is_empty() || !(r2 > 0.0) {
+            return false;
+        }
+        let mut stack: Vec<u32> = vec![0];
+        while let Some(ni) = stack.pop() {
+            let n = self.nodes[ni as usize];
+            if box_distance_squared(&n.lo, &n.hi, &p) >= r2 {
+                continue;
+            }
+            if n.count > 0 {
+                for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
+                    let q = closest_point_on_triangle(p, &self.tris[t as usize]);
+                    let d = sub(q, p);
+                    if dot(d, d) < r2 {
+                        return true;
+                    }
+                }
+            } else {
+                stack.push(n.start + 1);
+                stack.push(n.start);
+            }
+        }
+        false
+    }
+}
+
 /// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
 pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
     let [a, b, c] = *t;
@@ -314,5 +344,11 @@ mod tests {
             assert!((c.distance_squared - brute(p, &all)).abs() < 1e-12);
         }
         assert!(Bvh::new(&[], &[]).closest([0.0; 3]).is_none());
+        for _ in 0..300 {
+            let p = [rnd(), rnd(), rnd()];
+            let d = brute(p, &all);
+            assert!(bvh.any_within(p, d * 1.0001 + 1e-12));
+            assert!(!bvh.any_within(p, d * 0.9999));
+        }
     }
 }
