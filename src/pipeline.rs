@@ -531,38 +531,45 @@ pub struct Hausdorff {
     pub relative: f64,
 }
 
-/// Samples of a triangle: its corners, edge midpoints and centroid.
-fn samples(positions: &[[f64; 3]], t: &[u32; 3]) -> [[f64; 3]; 7] {
-    let p = t.map(|i| positions.get(i as usize).copied().unwrap_or([0.0; 3]));
-    let mid = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|k| (a[k] + b[k]) / 2.0);
-    let c = std::array::from_fn(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0);
-    [
-        p[0],
-        p[1],
-        p[2],
-        mid(p[0], p[1]),
-        mid(p[1], p[2]),
-        mid(p[2], p[0]),
-        c,
-    ]
-}
-
+/// Largest distance from the samples of `from` (its vertices, once each, and its triangles'
+/// centroids) to the triangles of `to`. A sample matters only if nothing lies within the
+/// running maximum, which a cheap early-out query tells.
 fn one_way(from: (&[[f64; 3]], &[[u32; 3]]), to: &crate::mesh::bvh::Bvh) -> f64 {
     use rayon::prelude::*;
-    // Max over samples of the distance to `to`: a sample matters only if nothing lies within
-    // the running maximum, which a cheap early-out query tells.
-    from.1
-        .par_chunks(1024)
+    let (pos, tris) = from;
+    let mut used = vec![false; pos.len()];
+    for t in tris {
+        for &i in t {
+            if let Some(u) = used.get_mut(i as usize) {
+                *u = true;
+            }
+        }
+    }
+    let centroid = |t: &[u32; 3]| -> Option<[f64; 3]> {
+        let p = [
+            *pos.get(t[0] as usize)?,
+            *pos.get(t[1] as usize)?,
+            *pos.get(t[2] as usize)?,
+        ];
+        Some(std::array::from_fn(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0))
+    };
+    let samples: Vec<[f64; 3]> = pos
+        .iter()
+        .zip(&used)
+        .filter(|(_, u)| **u)
+        .map(|(p, _)| *p)
+        .chain(tris.iter().filter_map(centroid))
+        .collect();
+    samples
+        .par_chunks(2048)
         .map(|chunk| {
             let mut m2: f64 = 0.0;
-            for t in chunk {
-                for p in samples(from.0, t) {
-                    if to.any_within(p, m2) {
-                        continue;
-                    }
-                    if let Some(c) = to.closest(p) {
-                        m2 = m2.max(c.distance_squared);
-                    }
+            for &p in chunk {
+                if to.any_within(p, m2) {
+                    continue;
+                }
+                if let Some(c) = to.closest(p) {
+                    m2 = m2.max(c.distance_squared);
                 }
             }
             m2
@@ -572,7 +579,7 @@ fn one_way(from: (&[[f64; 3]], &[[u32; 3]]), to: &crate::mesh::bvh::Bvh) -> f64 
 }
 
 /// Two-sided (sampled) Hausdorff distance between the triangles `a` and the reference `b`:
-/// corners, edge midpoints and centroids of every triangle of one set against exact
+/// the vertices and triangle centroids of one set against exact
 /// closest points on the other ([`crate::mesh::bvh::Bvh`]), both ways.
 pub fn hausdorff(a: (&[[f64; 3]], &[[u32; 3]]), b: (&[[f64; 3]], &[[u32; 3]])) -> Hausdorff {
     let bvh_a = crate::mesh::bvh::Bvh::new(a.0, a.1);
