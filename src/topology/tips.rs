@@ -9,7 +9,7 @@
 //! (the global maximum of the AGD) comes first.
 
 use crate::field::SimpleFunction;
-use crate::field::geodesic::{diameter_endpoints, edge_distances};
+use crate::field::geodesic::{EdgeGraph, diameter_endpoints_in};
 use crate::mesh::{TriMesh, VertexId};
 
 use super::simplify::minima_persistence;
@@ -51,11 +51,12 @@ pub fn average_geodesic_distance(mesh: &TriMesh, samples: usize) -> Vec<f64> {
     if n == 0 {
         return sum;
     }
-    let (a, _) = diameter_endpoints(mesh);
+    let graph = EdgeGraph::new(mesh);
+    let (a, _) = diameter_endpoints_in(mesh, &graph);
     let mut nearest = vec![f64::INFINITY; n];
     let mut s = a;
     for _ in 0..samples.max(1) {
-        let d = edge_distances(mesh, &[s]);
+        let d = graph.distances(&[s]);
         for i in 0..n {
             sum[i] += d[i];
             nearest[i] = nearest[i].min(d[i]);
