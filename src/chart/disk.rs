@@ -156,7 +156,12 @@ fn local_mesh(mesh: &TriMesh, faces: &[FaceId]) -> Result<LocalMesh, LayoutError
         });
         tris.push(t);
     }
-    let positions = to_global.iter().map(|&v| mesh.position(v)).collect();
+    let positions: Vec<[f64; 3]> = to_global.iter().map(|&v| mesh.position(v)).collect();
+    if let Some(local) = TriMesh::from_region(positions.clone(), tris.clone())
+        && local.euler_characteristic() == 1
+    {
+        return Ok((local, to_global, to_local));
+    }
     let soup = TriangleSoup::new(positions, tris);
     let (local, _) = TriMesh::from_soup_with(
         &soup,

@@ -73,7 +73,10 @@ impl EdgeGraph {
             if dv > d[v as usize] {
                 continue;
             }
-            let (a, b) = (self.start[v as usize] as usize, self.start[v as usize + 1] as usize);
+            let (a, b) = (
+                self.start[v as usize] as usize,
+                self.start[v as usize + 1] as usize,
+            );
             for k in a..b {
                 let u = self.to[k] as usize;
                 let nd = dv + self.len[k];

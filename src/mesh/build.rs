@@ -744,6 +744,82 @@ impl TriMesh {
         Ok(Self::assemble(soup, an))
     }
 
+    /// A sub-mesh made of faces of a valid mesh (vertex indices into `positions`, every
+    /// index used), without the full input analysis: half-edges are matched by a hash map.
+    /// Returns `None` when the faces are not an oriented manifold with boundary (an edge walked
+    /// twice the same way, more than two faces on an edge, or a vertex where the faces form
+    /// more than one fan) — callers then use [`TriMesh::from_soup_with`] for a precise error.
+    pub fn from_region(positions: Vec<[f64; 3]>, tris: Vec<[u32; 3]>) -> Option<TriMesh> {
+        let nv = positions.len();
+        let nf = tris.len();
+        let mut directed: std::collections::HashMap<(u32, u32), u32> =
+            std::collections::HashMap::with_capacity(3 * nf);
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b || a as usize >= nv || b as usize >= nv {
+                    return None;
+                }
+                if directed.insert((a, b), (3 * f + k) as u32).is_some() {
+                    return None;
+                }
+            }
+        }
+        let mut twin = vec![HalfedgeId::INVALID; 3 * nf];
+        let mut out = vec![HalfedgeId::INVALID; nv];
+        let mut boundary_out = vec![0u8; nv];
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let h = 3 * f + k;
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                match directed.get(&(b, a)) {
+                    Some(&g) => twin[h] = HalfedgeId(g),
+                    None => {
+                        boundary_out[a as usize] = boundary_out[a as usize].saturating_add(1);
+                    }
+                }
+                let v = a as usize;
+                if !out[v].is_valid() || !twin[h].is_valid() {
+                    out[v] = HalfedgeId(h as u32);
+                }
+            }
+        }
+        if boundary_out.iter().any(|&c| c > 1) || out.iter().any(|h| !h.is_valid()) {
+            return None;
+        }
+        let faces: Vec<[VertexId; 3]> = tris.iter().map(|t| t.map(VertexId)).collect();
+        let mesh = TriMesh {
+            positions,
+            faces,
+            twin,
+            out,
+            face_origin: (0..nf as u32).map(FaceId).collect(),
+            n_input_vertices: nv,
+            n_input_faces: nf,
+            attributes: VertexAttributes::default(),
+            split_log: Vec::new(),
+        };
+        // Interior vertices: the fan around each must close (one cycle through all faces).
+        for v in mesh.vertices() {
+            if boundary_out[v.idx()] == 0 {
+                let start = mesh.vertex_halfedge(v);
+                let mut h = start;
+                let mut steps = 0usize;
+                loop {
+                    h = mesh.rotate_ccw(h);
+                    steps += 1;
+                    if h == start || !h.is_valid() || steps > 3 * nf {
+                        break;
+                    }
+                }
+                if h != start {
+                    return None;
+                }
+            }
+        }
+        Some(mesh)
+    }
+
     /// Builds from an analysis without defects (besides those the options allow).
     fn assemble(soup: &TriangleSoup, an: &SoupAnalysis) -> (TriMesh, BuildInfo) {
         let n = soup.positions.len();

@@ -320,3 +320,55 @@ fn messages_name_counts_and_elements() {
     assert!(e.contains("first boundary edge"), "{e}");
     assert!(!e.contains('\n'));
 }
+
+#[test]
+fn from_region_builds_disks_and_refuses_pinches() {
+    let (m, _) = TriMesh::from_soup(&super::shapes::icosphere(2)).unwrap();
+    // The upper cap: a disk.
+    let faces: Vec<[u32; 3]> = m
+        .face_ids()
+        .filter(|&f| m.face_vertices(f).iter().all(|&v| m.position(v)[2] > -0.2))
+        .map(|f| m.face_vertices(f).map(|v| v.0))
+        .collect();
+    let mut map = std::collections::HashMap::new();
+    let mut pos = Vec::new();
+    let tris: Vec<[u32; 3]> = faces
+        .iter()
+        .map(|t| {
+            t.map(|v| {
+                *map.entry(v).or_insert_with(|| {
+                    pos.push(m.position(super::VertexId(v)));
+                    (pos.len() - 1) as u32
+                })
+            })
+        })
+        .collect();
+    let fast = TriMesh::from_region(pos.clone(), tris.clone()).expect("a disk");
+    fast.validate().unwrap();
+    let (slow, _) = TriMesh::from_soup_with(
+        &TriangleSoup::new(pos.clone(), tris.clone()),
+        super::BuildOptions {
+            allow_boundary: true,
+            allow_components: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(fast.euler_characteristic(), 1);
+    assert_eq!(fast.edge_count(), slow.edge_count());
+    for v in fast.vertices() {
+        assert_eq!(fast.is_boundary_vertex(v), slow.is_boundary_vertex(v));
+        assert_eq!(fast.valence(v), slow.valence(v));
+    }
+    // Two triangles sharing one vertex only: a pinch.
+    let pinch = vec![[0, 1, 2], [0, 3, 4]];
+    let p5 = vec![
+        [0.0; 3],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+    ];
+    assert!(TriMesh::from_region(p5.clone(), pinch).is_none());
+    // An edge walked twice the same way.
+    assert!(TriMesh::from_region(p5, vec![[0, 1, 2], [0, 1, 3]]).is_none());
+}
