@@ -1,0 +1,466 @@
+//! Property tests (issue 8): the whole library pipeline on generated meshes of genus 0–5 with
+//! random perturbations, field kinds, extrema and layout parameters; every output is checked by
+//! the independent checkers `tests/layout_check` and `tests/quad_check`.
+//!
+//! Reproducible by seed. Knobs (environment):
+//! - `TOPCHART_CASES=N` cases per test function (default [`DEFAULT_CASES`]; there are
+//!   [`SHARDS`] test functions, so the total is `SHARDS × N`),
+//! - `TOPCHART_SEED=S` first seed (default 0); case `i` of shard `k` uses seed
+//!   `S + k + SHARDS × i`.
+//!
+//! Reproduce one case: `TOPCHART_SEED=S TOPCHART_CASES=1 cargo test --release --test property
+//! shard_0 -- --nocapture` (seed `S` runs in shard 0 when `TOPCHART_CASES=1`), or add it to
+//! the named regression tests at the bottom.
+
+mod common;
+mod layout_check;
+mod quad_check;
+mod support;
+
+use std::path::Path;
+
+use support::meshgen::{GenOptions, GenRng, generate};
+use topchart::field::{Anchor, ExtremaRule, FieldKind, FieldOptions};
+use topchart::pipeline::{FieldConfig, LayoutParameters};
+
+/// Cases per shard in CI.
+const DEFAULT_CASES: usize = 60;
+/// Test functions the cases are spread over (the harness runs them in parallel).
+const SHARDS: u64 = 4;
+
+/// Seeds of the CI range (`0..SHARDS × DEFAULT_CASES`) whose failure is known and owned
+/// elsewhere — chartification (`src/chart`, `src/trace`) or quad meshing (`src/quad`) — with
+/// the exact error (measured 2026-12-14; the mesh description after it is not compared). A
+/// listed seed that fails with another error, or an unlisted failure, fails the test; a listed
+/// seed that passes is reported (remove it from the list). Each one is also a named, ignored
+/// regression test below (`cargo test --release --test property -- --ignored`).
+///
+/// In the first 1000 seeds, 58 failed, all with clear errors of these kinds (no panic, no
+/// invariant violation in a returned result): 28 quad "map onto its rectangle folds ... even
+/// with uniform weights", 10 chart "embedding made a near-degenerate triangle", 5 "cap ... has
+/// an odd number of corners and its flow reaches no other odd cap", 8 "chart N has 5/6
+/// corners", 4 "flow path blocked by barriers", 2 "both separatrices of saddle ... meet one
+/// point", 1 "contour too short for four corners", 1 "cap ... has 2 boundary corners".
+pub const KNOWN_FAILURES: &[(u64, &str)] = &[
+    (
+        6,
+        "quad: chart 304: map onto its rectangle folds (11 flipped triangles) even with uniform weights",
+    ),
+    (
+        37,
+        "quad: chart 525: map onto its rectangle folds (18 flipped triangles) even with uniform weights",
+    ),
+    (
+        56,
+        "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
+    ),
+    (
+        84,
+        "quad: chart 127: map onto its rectangle folds (21 flipped triangles) even with uniform weights",
+    ),
+    (
+        95,
+        "quad: chart 97: map onto its rectangle folds (22 flipped triangles) even with uniform weights",
+    ),
+    (
+        96,
+        "chart: chartification failed: continuation from rhombus far-side corner vertex 11097: flow path: flow path blocked by barriers at Vertex(VertexId(11097)) after 0 steps",
+    ),
+    (
+        126,
+        "chart: chartification failed: cap of vertex vertex 482 has an odd number of corners and its flow reaches no other odd cap",
+    ),
+    (
+        129,
+        "chart: chartification failed: continuation from rhombus far-side corner vertex 1854: flow path: flow path blocked by barriers at Edge(HalfedgeId(2387), 0.5) after 46 steps",
+    ),
+    (
+        153,
+        "quad: chart 62: map onto its rectangle folds (148 flipped triangles) even with uniform weights",
+    ),
+    (
+        154,
+        "chart: chartification failed: chart 34 has 6 corners (102 faces, 96 boundary vertices): vertex 4207[c1,c1,f20*,f40*] vertex 3022[c1,c1,f74,f74] vertex 6445[c1,c1,f74,f74] vertex 6448[c1,c1,f74,f74] vertex 6513[c0,c0,f74*] vertex 2971[c0,c0,f40*,s84*]",
+    ),
+    (
+        175,
+        "quad: chart 123: map onto its rectangle folds (52 flipped triangles) even with uniform weights",
+    ),
+    (
+        207,
+        "quad: chart 549: map onto its rectangle folds (113 flipped triangles) even with uniform weights",
+    ),
+    (
+        219,
+        "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
+    ),
+    (
+        226,
+        "quad: chart 33: map onto its rectangle folds (15 flipped triangles) even with uniform weights",
+    ),
+];
+
+/// With `TOPCHART_ALLOW_LAYOUT_ERRORS=1`, clear errors of the chart and quad stages (not
+/// checker violations, not panics) are counted but do not fail the run — for long local runs
+/// hunting invariant violations.
+fn allow_layout_errors() -> bool {
+    std::env::var("TOPCHART_ALLOW_LAYOUT_ERRORS").is_ok_and(|v| v == "1")
+}
+
+/// One generated case: everything drawn from the seed.
+#[derive(Debug, Clone)]
+pub struct Case {
+    pub seed: u64,
+    pub mesh_opts: GenOptions,
+    pub cfg: FieldConfig,
+    pub layout: topchart::chart::LayoutOptions,
+    pub quads: usize,
+}
+
+impl Case {
+    fn describe(&self) -> String {
+        let f = &self.cfg.field;
+        format!(
+            "field {} maxima {:?} minima {:?} a {:.1} b {:.1} d {:.2} quads {}",
+            f.kind.name(),
+            f.maxima,
+            f.minima,
+            self.layout.contours.a,
+            self.layout.contours.b,
+            self.layout.d,
+            self.quads
+        )
+    }
+}
+
+fn draw_genus(rng: &mut GenRng) -> usize {
+    // Lower genus is cheaper and has more geometric variety (arms); every genus appears.
+    [0, 0, 1, 1, 2, 2, 3, 4, 5][rng.below(9)]
+}
+
+/// Picks `k` distinct vertex anchors: uniformly at random or by farthest-point sampling.
+fn anchors(rng: &mut GenRng, mesh: &topchart::mesh::TriMesh, k: usize) -> Vec<usize> {
+    let n = mesh.vertex_count();
+    if rng.chance(0.5) {
+        let start = topchart::mesh::VertexId::new(rng.below(n));
+        topchart::field::geodesic::farthest_point_sampling(mesh, k, start)
+            .into_iter()
+            .map(|v| v.idx())
+            .collect()
+    } else {
+        let mut out: Vec<usize> = Vec::new();
+        while out.len() < k.min(n) {
+            let v = rng.below(n);
+            if !out.contains(&v) {
+                out.push(v);
+            }
+        }
+        out
+    }
+}
+
+/// Draws the pipeline options of a case for `mesh`.
+fn draw_options(
+    rng: &mut GenRng,
+    mesh: &topchart::mesh::TriMesh,
+) -> (FieldConfig, topchart::chart::LayoutOptions, usize) {
+    let mut field = FieldOptions::default();
+    match rng.below(8) {
+        0..=4 => {
+            field.kind = if rng.below(5) == 4 {
+                FieldKind::Biharmonic
+            } else {
+                FieldKind::Harmonic
+            };
+            match rng.below(6) {
+                // Automatic extrema (protrusion tips or the diameter).
+                0 => {}
+                1 => field.extrema = ExtremaRule::Diameter,
+                _ => {
+                    let wide = rng.chance(0.2);
+                    let nmax = 1 + rng.below(if wide { 9 } else { 5 });
+                    let nmin = 1 + rng.below((10 - nmax).clamp(1, 5));
+                    let v = anchors(rng, mesh, nmax + nmin);
+                    field.maxima = v[..nmax].iter().map(|&x| Anchor::Vertex(x)).collect();
+                    field.minima = v[nmax..].iter().map(|&x| Anchor::Vertex(x)).collect();
+                }
+            }
+        }
+        5 | 6 => {
+            let d = rng.direction();
+            field.kind = FieldKind::Height(d);
+        }
+        _ => field.kind = FieldKind::Eigen(1 + rng.below(4)),
+    }
+    let mut layout = topchart::chart::LayoutOptions::default();
+    layout.contours.a = rng.range(5.0, 40.0);
+    layout.contours.b = rng.range(60.0, 95.0);
+    layout.d = rng.range(1.0, 5.0);
+    let quads = 200 + rng.below(1300);
+    (
+        FieldConfig {
+            field,
+            persistence: None,
+        },
+        layout,
+        quads,
+    )
+}
+
+/// Runs one case; `Err` names the stage and the exact error.
+pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
+    let mut rng = GenRng(seed);
+    let genus = draw_genus(&mut rng);
+    let gen_opts = GenOptions::random(&mut rng, genus);
+    let g = generate(rng.next_u64(), &gen_opts).map_err(|e| format!("generator: {e}"))?;
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let input = dir.join("input.obj");
+    topchart::io::write_obj(&input, &g.soup.positions, &g.soup.triangles)
+        .map_err(|e| format!("write input: {e}"))?;
+    let input_str = input.to_str().unwrap_or_default().to_string();
+    let loaded = topchart::pipeline::load(&input_str, false).map_err(|e| format!("load: {e}"))?;
+    let mesh = loaded.mesh;
+    let (cfg, layout_opts, quads) = draw_options(&mut rng, &mesh);
+    let case = Case {
+        seed,
+        mesh_opts: gen_opts,
+        cfg,
+        layout: layout_opts,
+        quads,
+    };
+    let what = format!("{} | {}", g.description, case.describe());
+    let fail = |stage: &str, e: String| format!("{stage}: {e}  [{what}]");
+    let topo = topchart::pipeline::topology(&mesh, &case.cfg)
+        .map_err(|e| fail("topology", e.to_string()))?;
+    let layout = topchart::chart::build_layout(&mesh, &topo, &case.layout)
+        .map_err(|e| fail("chart", e.to_string()))?;
+    let qopts = topchart::quad::QuadOptions {
+        density: topchart::quad::Density::Quads(case.quads),
+        ..Default::default()
+    };
+    let quad =
+        topchart::quad::quadrangulate(&layout, &qopts).map_err(|e| fail("quad", e.to_string()))?;
+    let params = LayoutParameters {
+        field: topo.field.name.clone(),
+        laplacian: "clamped".into(),
+        a: case.layout.contours.a,
+        b: case.layout.contours.b,
+        bins: case.layout.contours.bins,
+        d: case.layout.d,
+        persistence: case
+            .cfg
+            .persistence
+            .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind)),
+    };
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
+    topchart::pipeline::write_quad_outputs(&out, &quad)
+        .map_err(|e| fail("write", e.to_string()))?;
+    topchart::pipeline::write_layout_outputs_with(
+        &out,
+        &mesh,
+        &topo,
+        &layout,
+        &params,
+        Some(&quad),
+        0.0,
+    )
+    .map_err(|e| fail("write", e.to_string()))?;
+    let lr = layout_check::check_layout(&out, Some(&input)).map_err(|e| fail("layout check", e))?;
+    if lr.octagons != lr.saddles {
+        return Err(fail(
+            "layout check",
+            format!("{} octagons for {} saddles", lr.octagons, lr.saddles),
+        ));
+    }
+    // Coarse charts on thin generated tubes fold a few quads; orientation is asserted for
+    // 90% of the quads (the closed/manifold/Euler/irregular-vertex checks are exact).
+    let qr =
+        quad_check::check_quads_with(&out, &input_str, 0.9).map_err(|e| fail("quad check", e))?;
+    let chi = mesh.euler_characteristic();
+    if qr.euler != chi {
+        return Err(fail("quad check", format!("Euler {} != {chi}", qr.euler)));
+    }
+    let _ = std::fs::remove_dir_all(dir);
+    Ok(format!(
+        "{what} -> {} charts, {} quads, {} irregular",
+        lr.charts, qr.quads, qr.irregular
+    ))
+}
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn shard(k: u64) {
+    let cases = env_u64("TOPCHART_CASES", DEFAULT_CASES as u64);
+    let first = env_u64("TOPCHART_SEED", 0);
+    let dir = common::tempdir(&format!("property-{k}"));
+    let (mut failed, mut known, mut tolerated) = (Vec::new(), 0usize, 0usize);
+    let t0 = std::time::Instant::now();
+    for i in 0..cases {
+        let seed = first + k + SHARDS * i;
+        let t = std::time::Instant::now();
+        let r = std::panic::catch_unwind(|| run_case(seed, &dir.join(seed.to_string())));
+        let r = match r {
+            Ok(r) => r,
+            Err(p) => Err(format!(
+                "PANIC: {}",
+                p.downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default()
+            )),
+        };
+        let listed = KNOWN_FAILURES.iter().find(|k| k.0 == seed);
+        match r {
+            Ok(s) => {
+                println!("seed {seed} ok ({:.2} s): {s}", t.elapsed().as_secs_f64());
+                if listed.is_some() {
+                    println!("seed {seed} is listed in KNOWN_FAILURES but passes now");
+                }
+            }
+            Err(e) => {
+                let exact = e.split("  [").next().unwrap_or_default();
+                if listed.is_some_and(|k| k.1 == exact) {
+                    known += 1;
+                    println!("seed {seed} KNOWN FAILURE: {e}");
+                } else if allow_layout_errors()
+                    && (e.starts_with("chart: ") || e.starts_with("quad: "))
+                {
+                    tolerated += 1;
+                    println!("seed {seed} LAYOUT ERROR: {e}");
+                } else {
+                    println!("seed {seed} FAILED: {e}");
+                    failed.push(format!("seed {seed}: {e}"));
+                }
+            }
+        }
+    }
+    let summary = format!(
+        "property shard {k}: {cases} cases, {} failed, {known} known failures, {tolerated} \
+         tolerated layout errors, {:.1} s",
+        failed.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    // Written to stderr directly (not captured by the test harness), so CI logs show the count.
+    {
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "{summary}");
+    }
+    assert!(
+        failed.is_empty(),
+        "{} of {cases} cases failed (reproduce: TOPCHART_SEED=<seed> TOPCHART_CASES=1 cargo test \
+         --release --test property shard_0):\n{}",
+        failed.len(),
+        failed.join("\n")
+    );
+}
+
+#[test]
+fn shard_0() {
+    shard(0);
+}
+#[test]
+fn shard_1() {
+    shard(1);
+}
+#[test]
+fn shard_2() {
+    shard(2);
+}
+#[test]
+fn shard_3() {
+    shard(3);
+}
+
+/// The generator makes valid closed meshes of every genus 0–5, clean and perturbed, with
+/// needle and obtuse triangles when asked.
+#[test]
+fn generator_makes_valid_meshes_of_every_genus() {
+    for genus in 0..=5 {
+        let g = generate(7, &GenOptions::clean(genus)).unwrap_or_else(|e| panic!("{genus}: {e}"));
+        assert_eq!(g.mesh.euler_characteristic(), 2 - 2 * genus as i64);
+        for seed in 0..4u64 {
+            let mut rng = GenRng(seed * 31 + genus as u64);
+            let opts = GenOptions::random(&mut rng, genus);
+            let g = generate(seed, &opts).unwrap_or_else(|e| panic!("{genus}/{seed}: {e}"));
+            assert_eq!(
+                g.mesh.euler_characteristic(),
+                2 - 2 * genus as i64,
+                "{}",
+                g.description
+            );
+            println!("{}", g.description);
+        }
+    }
+    // Hostile triangles: needles (min angle far below the clean mesh's) and obtuse angles.
+    let mut opts = GenOptions::clean(1);
+    let clean = generate(3, &opts).unwrap();
+    opts.needles = 0.1;
+    opts.flips = 0.3;
+    let bad = generate(3, &opts).unwrap();
+    let (a0, a1) = (min_max_angle(&clean.mesh), min_max_angle(&bad.mesh));
+    println!("clean min/max angle {a0:?}, perturbed {a1:?}");
+    assert!(a1.0 < 0.5 * a0.0 && a1.0 < 5.0, "{a0:?} {a1:?}");
+    assert!(a1.1 > 150.0, "{a1:?}");
+}
+
+fn min_max_angle(m: &topchart::mesh::TriMesh) -> (f64, f64) {
+    let (mut lo, mut hi) = (180.0f64, 0.0f64);
+    for f in m.face_ids() {
+        let p = m.face_vertices(f).map(|v| m.position(v));
+        for k in 0..3 {
+            let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
+            let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+            let d = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+            let nu = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            let nv = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let ang = (d / (nu * nv)).clamp(-1.0, 1.0).acos().to_degrees();
+            lo = lo.min(ang);
+            hi = hi.max(ang);
+        }
+    }
+    (lo, hi)
+}
+
+/// Runs one known-failing seed and asserts it succeeds (ignored while it fails).
+fn regression(seed: u64) {
+    let dir = common::tempdir(&format!("property-regression-{seed}"));
+    if let Err(e) = run_case(seed, &dir) {
+        panic!("seed {seed}: {e}");
+    }
+}
+
+macro_rules! known_failure {
+    ($($name:ident = $seed:literal, $why:literal;)*) => {$(
+        #[test]
+        #[ignore = $why]
+        fn $name() {
+            regression($seed);
+        }
+    )*};
+}
+
+// Named regression tests for the failing seeds (owners: src/quad, src/chart, src/trace).
+known_failure! {
+    seed_6_quad_map_folds = 6, "src/quad: chart map folds even with uniform weights";
+    seed_37_quad_map_folds = 37, "src/quad: chart map folds even with uniform weights";
+    seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
+    seed_84_quad_map_folds = 84, "src/quad: chart map folds even with uniform weights";
+    seed_95_quad_map_folds = 95, "src/quad: chart map folds even with uniform weights";
+    seed_96_continuation_blocked_at_start = 96, "src/chart: continuation flow path blocked after 0 steps";
+    seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
+    seed_129_continuation_blocked = 129, "src/chart: continuation flow path blocked by barriers";
+    seed_153_quad_map_folds = 153, "src/quad: chart map folds even with uniform weights";
+    seed_154_chart_with_6_corners = 154, "src/chart: chart with 6 corners";
+    seed_175_quad_map_folds = 175, "src/quad: chart map folds even with uniform weights";
+    seed_207_quad_map_folds = 207, "src/quad: chart map folds even with uniform weights";
+    seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
+    seed_226_quad_map_folds = 226, "src/quad: chart map folds even with uniform weights";
+}

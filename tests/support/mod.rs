@@ -1,0 +1,4 @@
+//! Test-support modules shared by the robustness suites.
+#![allow(dead_code)]
+
+pub mod meshgen;
