@@ -447,6 +447,20 @@ macro_rules! known_failure {
     )*};
 }
 
+/// Seeds 1356 and 1953 (biharmonic on 10k-vertex meshes with needles and anisotropic scaling):
+/// `topology: linear solver failed: matrix is not positive definite (or is numerically
+/// singular)` — the bi-Laplacian's condition estimate (1.9e14) exceeded the solver's
+/// singularity threshold; fixed by diagonal scaling in `field::fields`.
+#[test]
+fn seed_1356_biharmonic_ill_conditioned_solves() {
+    regression(1356);
+}
+
+#[test]
+fn seed_1953_biharmonic_ill_conditioned_solves() {
+    regression(1953);
+}
+
 // Named regression tests for the failing seeds (owners: src/quad, src/chart, src/trace).
 known_failure! {
     seed_6_quad_map_folds = 6, "src/quad: chart map folds even with uniform weights";

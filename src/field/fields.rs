@@ -271,6 +271,38 @@ fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f
     Ok(x)
 }
 
+/// [`dirichlet`] on the symmetrically scaled system `S A S y = S b`, `x = S y`, with
+/// `S = diag(A)^(-1/2)`, for badly scaled matrices with a positive diagonal.
+fn dirichlet_scaled(
+    matrix: &SymmetricMatrix,
+    cons: &[(VertexId, f64)],
+) -> Result<Vec<f64>, FieldError> {
+    let diag = matrix.diagonal();
+    if let Some(i) = diag.iter().position(|d| !(*d > 0.0 && d.is_finite())) {
+        return Err(FieldError::Solver(SolverError::NonFinite {
+            row: i,
+            col: i,
+        }));
+    }
+    let s: Vec<f64> = diag.iter().map(|d| 1.0 / d.sqrt()).collect();
+    // Each unordered pair once (lower triangle), scaled.
+    let entries: Vec<(usize, usize, f64)> = matrix
+        .triplets()
+        .into_iter()
+        .filter(|&(i, j, _)| i >= j)
+        .map(|(i, j, v)| (i, j, v * s[i] * s[j]))
+        .collect();
+    let scaled = SymmetricMatrix::from_triangle_triplets(matrix.n(), &entries)?;
+    let scaled_cons: Vec<(VertexId, f64)> =
+        cons.iter().map(|&(v, x)| (v, x / s[v.idx()])).collect();
+    let y = dirichlet(&scaled, &scaled_cons)?;
+    let mut x: Vec<f64> = y.iter().zip(&s).map(|(y, s)| y * s).collect();
+    for &(v, val) in cons {
+        x[v.idx()] = val;
+    }
+    Ok(x)
+}
+
 /// Computes the field (without simplification or simple-making; see
 /// [`crate::topology::simplify`] and [`super::simple::SimpleFunction`]).
 pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, FieldError> {
@@ -294,7 +326,16 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
                 dirichlet(&l, &cons)?
             } else {
                 let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(mesh))?;
-                dirichlet(&b, &cons)?
+                match dirichlet(&b, &cons) {
+                    // The bi-Laplacian squares the Laplacian's condition number: needles and
+                    // strong anisotropy can push it past the solver's singularity estimate
+                    // (1e14). Its diagonal varies over orders of magnitude there; symmetric
+                    // diagonal scaling removes that and the scaled system factors.
+                    Err(FieldError::Solver(SolverError::NotPositiveDefinite)) => {
+                        dirichlet_scaled(&b, &cons)?
+                    }
+                    r => r?,
+                }
             };
             (x, maxima, minima, cons)
         }
@@ -363,4 +404,24 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
         constraints: cons,
         name: kind.name(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scaled fallback solves the same Dirichlet problem as the plain solve.
+    #[test]
+    fn scaled_dirichlet_matches_plain() {
+        let soup = crate::mesh::shapes::icosphere(2);
+        let (m, _) = TriMesh::from_soup(&soup).expect("icosphere");
+        let l = laplacian(&m, LaplacianKind::Clamped).expect("L");
+        let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(&m)).expect("B");
+        let cons = [(VertexId::new(0), 1.0), (VertexId::new(7), 0.0)];
+        let x = dirichlet(&b, &cons).expect("plain");
+        let y = dirichlet_scaled(&b, &cons).expect("scaled");
+        for (a, c) in x.iter().zip(&y) {
+            assert!((a - c).abs() < 1e-9, "{a} {c}");
+        }
+    }
 }
