@@ -426,3 +426,34 @@ fn out_of_range_vertex_ids() {
         assert!(!out.exists());
     }
 }
+
+/// "Deeply nested" has no meaning in these flat formats; the nearest things are huge headers
+/// and huge polygons: a PLY header with 200k properties and 100k elements, an OBJ polygon of a
+/// million corners, an OFF face listing a million vertices. Clear errors, in bounded time.
+#[test]
+fn huge_headers_and_polygons() {
+    let dir = tempdir("hostile-deep");
+    let t0 = Instant::now();
+    let mut ply = String::from("ply\nformat ascii 1.0\nelement vertex 1\n");
+    for i in 0..200_000 {
+        ply.push_str(&format!("property float p{i}\n"));
+    }
+    for i in 0..100_000 {
+        ply.push_str(&format!("element e{i} 0\nproperty float q\n"));
+    }
+    ply.push_str("end_header\n");
+    rejected(&write(&dir, "deep.ply", ply.as_bytes()), "deep.ply");
+    let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
+    for i in 0..1_000_000 {
+        obj.push_str([" 1", " 2", " 3"][i % 3]);
+    }
+    obj.push('\n');
+    rejected(&write(&dir, "poly.obj", obj.as_bytes()), "poly");
+    let mut off = String::from("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n1000000");
+    for i in 0..1_000_000 {
+        off.push_str([" 0", " 1", " 2"][i % 3]);
+    }
+    off.push('\n');
+    rejected(&write(&dir, "poly.off", off.as_bytes()), "poly");
+    assert!(t0.elapsed() < Duration::from_secs(60), "{:?}", t0.elapsed());
+}

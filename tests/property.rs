@@ -41,6 +41,8 @@ const SHARDS: u64 = 4;
 /// an odd number of corners and its flow reaches no other odd cap", 8 "chart N has 5/6
 /// corners", 4 "flow path blocked by barriers", 2 "both separatrices of saddle ... meet one
 /// point", 1 "contour too short for four corners", 1 "cap ... has 2 boundary corners".
+/// Seeds 1000–1999: 71 such chart/quad errors and 2 field-solver failures (biharmonic, fixed:
+/// see `seed_1356_biharmonic_ill_conditioned_solves`).
 pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     (
         6,
