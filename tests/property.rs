@@ -30,7 +30,7 @@ const SHARDS: u64 = 4;
 
 /// Seeds of the CI range (`0..SHARDS × DEFAULT_CASES`) whose failure is known and owned
 /// elsewhere — chartification (`src/chart`, `src/trace`) or quad meshing (`src/quad`) — with
-/// the exact error (measured 2026-12-14; the mesh description after it is not compared). A
+/// the exact error (measured 2026-12-13; the mesh description after it is not compared). A
 /// listed seed that fails with another error, or an unlisted failure, fails the test; a listed
 /// seed that passes is reported (remove it from the list). Each one is also a named, ignored
 /// regression test below (`cargo test --release --test property -- --ignored`).
@@ -276,8 +276,10 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
             format!("{} octagons for {} saddles", lr.octagons, lr.saddles),
         ));
     }
-    // Coarse charts on thin generated tubes fold a few quads; orientation is asserted for
-    // 90% of the quads (the closed/manifold/Euler/irregular-vertex checks are exact).
+    // Coarse charts on thin generated tubes fold a few quads: in seeds 0–239, 37 of 226
+    // successful cases have 1–5% of their quads oriented against the input (lowest agreement
+    // 0.949, seed 103), a quad-quality issue of src/quad. Orientation is asserted for 90% of
+    // the quads here; the closed/manifold/Euler/irregular-vertex checks are exact.
     let qr =
         quad_check::check_quads_with(&out, &input_str, 0.9).map_err(|e| fail("quad check", e))?;
     let chi = mesh.euler_characteristic();
@@ -286,8 +288,8 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     }
     let _ = std::fs::remove_dir_all(dir);
     Ok(format!(
-        "{what} -> {} charts, {} quads, {} irregular",
-        lr.charts, qr.quads, qr.irregular
+        "{what} -> {} charts, {} quads, {} irregular, orientation agreement {:.4}",
+        lr.charts, qr.quads, qr.irregular, qr.orientation_agreement
     ))
 }
 
