@@ -48,3 +48,22 @@ fn pipeline_slow_units_finish() {
         assert!(s < 60.0, "input {i}: {s:.1} s");
     }
 }
+
+/// KNOWN SLOW (owner: src/quad): a 29-vertex torus (one vertex moved, one face split, one edge
+/// flipped) with a biharmonic field gives a 46-chart layout on 374 refined vertices, and
+/// `quad::quadrangulate` (about 370 quads, 180 vertices repaired) takes 46 s in a release
+/// build (76 s timeout under the fuzzer); the stack at the timeout was in
+/// `quad::smooth::untangle` -> `mesh::bvh::Bvh::closest`. Ignored until it is fast: run with
+/// `cargo test --release --test fuzz_regressions -- --ignored`.
+#[test]
+#[ignore = "src/quad: quadrangulate takes 46 s on a 29-vertex torus (untangle)"]
+fn pipeline_timeout_in_untangle() {
+    let input: &[u8] = &[
+        0x01, 0x04, 0x3d, 0xfb, 0x04, 0x03, 0xff, 0x03, 0x63, 0x37, 0x80, 0x07, 0x02, 0x03, 0x01,
+        0x04, 0x03, 0xfd, 0xfb, 0x04, 0x00, 0x03, 0x00, 0x05, 0x55, 0x55, 0x55, 0x55, 0x55, 0x55,
+        0x56, 0x01, 0x02, 0x03, 0x01, 0x07, 0x07, 0x07, 0x07, 0x07, 0xc2, 0x02, 0x03, 0x03,
+    ];
+    let (stage, s) = replay(input);
+    println!("stage {stage}, {s:.2} s");
+    assert!(s < 10.0, "{s:.1} s");
+}
