@@ -49,14 +49,12 @@ fn pipeline_slow_units_finish() {
     }
 }
 
-/// KNOWN SLOW (owner: src/quad): a 29-vertex torus (one vertex moved, one face split, one edge
-/// flipped) with a biharmonic field gives a 46-chart layout on 374 refined vertices, and
-/// `quad::quadrangulate` (about 370 quads, 180 vertices repaired) takes 46 s in a release
-/// build (76 s timeout under the fuzzer); the stack at the timeout was in
-/// `quad::smooth::untangle` -> `mesh::bvh::Bvh::closest`. Ignored until it is fast: run with
-/// `cargo test --release --test fuzz_regressions -- --ignored`.
+/// Was slow (46 s in release, 76 s fuzzer timeout): a 29-vertex torus (one vertex moved, one
+/// face split, one edge flipped) with a biharmonic field, about 370 quads, most of them poor,
+/// spent its time in `quad::smooth::untangle` (every candidate move accepted for a 1e-9 gain,
+/// closest points searched on the whole mesh). Since the repair needs 1e-3 per step and
+/// searches only the charts with poor quads it takes ~0.1 s.
 #[test]
-#[ignore = "src/quad: quadrangulate takes 46 s on a 29-vertex torus (untangle)"]
 fn pipeline_timeout_in_untangle() {
     let input: &[u8] = &[
         0x01, 0x04, 0x3d, 0xfb, 0x04, 0x03, 0xff, 0x03, 0x63, 0x37, 0x80, 0x07, 0x02, 0x03, 0x01,

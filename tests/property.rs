@@ -46,11 +46,11 @@ const SHARDS: u64 = 4;
 pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     (
         6,
-        "quad: chart 304: map onto its rectangle folds (11 flipped triangles) even with uniform weights",
+        "quad: chart 330: map onto its rectangle folds (11 flipped triangles) even with uniform weights",
     ),
     (
         37,
-        "quad: chart 525: map onto its rectangle folds (18 flipped triangles) even with uniform weights",
+        "quad: chart 597: map onto its rectangle folds (18 flipped triangles) even with uniform weights",
     ),
     (
         56,
@@ -58,7 +58,7 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     ),
     (
         84,
-        "quad: chart 127: map onto its rectangle folds (21 flipped triangles) even with uniform weights",
+        "quad: chart 144: map onto its rectangle folds (21 flipped triangles) even with uniform weights",
     ),
     (
         95,
@@ -78,7 +78,7 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     ),
     (
         153,
-        "quad: chart 62: map onto its rectangle folds (148 flipped triangles) even with uniform weights",
+        "quad: chart 71: map onto its rectangle folds (148 flipped triangles) even with uniform weights",
     ),
     (
         154,
@@ -86,11 +86,11 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     ),
     (
         175,
-        "quad: chart 123: map onto its rectangle folds (52 flipped triangles) even with uniform weights",
+        "quad: chart 127: map onto its rectangle folds (52 flipped triangles) even with uniform weights",
     ),
     (
         207,
-        "quad: chart 549: map onto its rectangle folds (113 flipped triangles) even with uniform weights",
+        "quad: chart 564: map onto its rectangle folds (113 flipped triangles) even with uniform weights",
     ),
     (
         219,
@@ -257,7 +257,7 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     };
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
-    topchart::pipeline::write_quad_outputs(&out, &quad)
+    topchart::pipeline::write_quad_outputs(&out, &quad, &layout)
         .map_err(|e| fail("write", e.to_string()))?;
     topchart::pipeline::write_layout_outputs_with(
         &out,
