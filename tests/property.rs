@@ -45,24 +45,8 @@ const SHARDS: u64 = 4;
 /// see `seed_1356_biharmonic_ill_conditioned_solves`).
 pub const KNOWN_FAILURES: &[(u64, &str)] = &[
     (
-        6,
-        "quad: chart 330: map onto its rectangle folds (11 flipped triangles) even with uniform weights",
-    ),
-    (
-        37,
-        "quad: chart 597: map onto its rectangle folds (18 flipped triangles) even with uniform weights",
-    ),
-    (
         56,
         "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
-    ),
-    (
-        84,
-        "quad: chart 144: map onto its rectangle folds (21 flipped triangles) even with uniform weights",
-    ),
-    (
-        95,
-        "quad: chart 97: map onto its rectangle folds (22 flipped triangles) even with uniform weights",
     ),
     (
         96,
@@ -77,28 +61,12 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
         "chart: chartification failed: continuation from rhombus far-side corner vertex 1854: flow path: flow path blocked by barriers at Edge(HalfedgeId(2387), 0.5) after 46 steps",
     ),
     (
-        153,
-        "quad: chart 71: map onto its rectangle folds (148 flipped triangles) even with uniform weights",
-    ),
-    (
         154,
         "chart: chartification failed: chart 34 has 6 corners (102 faces, 96 boundary vertices): vertex 4207[c1,c1,f20*,f40*] vertex 3022[c1,c1,f74,f74] vertex 6445[c1,c1,f74,f74] vertex 6448[c1,c1,f74,f74] vertex 6513[c0,c0,f74*] vertex 2971[c0,c0,f40*,s84*]",
     ),
     (
-        175,
-        "quad: chart 127: map onto its rectangle folds (52 flipped triangles) even with uniform weights",
-    ),
-    (
-        207,
-        "quad: chart 564: map onto its rectangle folds (113 flipped triangles) even with uniform weights",
-    ),
-    (
         219,
         "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
-    ),
-    (
-        226,
-        "quad: chart 33: map onto its rectangle folds (15 flipped triangles) even with uniform weights",
     ),
 ];
 
@@ -465,20 +433,23 @@ fn seed_1953_biharmonic_ill_conditioned_solves() {
     regression(1953);
 }
 
-// Named regression tests for the failing seeds (owners: src/quad, src/chart, src/trace).
+/// Seeds 6, 37, 84, 95, 153, 175, 207, 226: `quad: chart N: map onto its rectangle folds (…)
+/// even with uniform weights` — an interior region of an octagon touching only the two sides at
+/// a flat corner collapsed onto the rectangle's side; fixed by pushing flat corners out of the
+/// side in the map's domain (`quad::map::FLAT_CORNER_OFFSET`).
+#[test]
+fn seeds_with_octagon_maps_collapsing_at_flat_corners() {
+    for seed in [6, 37, 84, 95, 153, 175, 207, 226] {
+        regression(seed);
+    }
+}
+
+// Named regression tests for the failing seeds (owners: src/chart, src/trace).
 known_failure! {
-    seed_6_quad_map_folds = 6, "src/quad: chart map folds even with uniform weights";
-    seed_37_quad_map_folds = 37, "src/quad: chart map folds even with uniform weights";
     seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
-    seed_84_quad_map_folds = 84, "src/quad: chart map folds even with uniform weights";
-    seed_95_quad_map_folds = 95, "src/quad: chart map folds even with uniform weights";
     seed_96_continuation_blocked_at_start = 96, "src/chart: continuation flow path blocked after 0 steps";
     seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
     seed_129_continuation_blocked = 129, "src/chart: continuation flow path blocked by barriers";
-    seed_153_quad_map_folds = 153, "src/quad: chart map folds even with uniform weights";
     seed_154_chart_with_6_corners = 154, "src/chart: chart with 6 corners";
-    seed_175_quad_map_folds = 175, "src/quad: chart map folds even with uniform weights";
-    seed_207_quad_map_folds = 207, "src/quad: chart map folds even with uniform weights";
     seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
-    seed_226_quad_map_folds = 226, "src/quad: chart map folds even with uniform weights";
 }

@@ -44,7 +44,9 @@ fn side_masks(rect: &ChartRect) -> HashMap<u32, u8> {
     let mut mask: HashMap<u32, u8> = HashMap::new();
     let n = rect.corners.len();
     for i in 0..n {
-        let bit = 1u8 << rect.dirs[i];
+        // One bit per chart side: every side is its own straight segment of the map's domain
+        // (flat octagon corners are pushed out, see [`FLAT_CORNER_OFFSET`]).
+        let bit = 1u8 << (i % 8);
         for v in rect.side_vertices(i) {
             *mask.entry(v.0).or_insert(0) |= bit;
         }
@@ -100,6 +102,10 @@ pub fn prepare(layout: &Layout, sides: &SideLayout) -> Result<Prepared, QuadErro
     })
 }
 
+/// How far (in grid units) flat octagon corners are pushed out of the rectangle's side in the
+/// map's domain. Less than 1, so every interior lattice point stays inside the domain.
+pub const FLAT_CORNER_OFFSET: f64 = 0.3;
+
 /// One chart's map and its interior grid points.
 #[derive(Clone, Debug)]
 pub struct ChartMap {
@@ -120,7 +126,7 @@ pub fn map_all(prep: &Prepared, sides: &SideLayout) -> Result<Vec<ChartMap>, Qua
         .charts
         .par_iter()
         .enumerate()
-        .map(|(ci, rect)| map_chart(prep, sides, rect, &prep.faces[ci]))
+        .map(|(ci, rect)| map_chart(prep, rect, &prep.faces[ci]))
         .collect()
 }
 
@@ -131,7 +137,6 @@ fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 /// Maps one chart onto its rectangle and samples its interior grid points.
 pub fn map_chart(
     prep: &Prepared,
-    sides: &SideLayout,
     rect: &ChartRect,
     faces: &[FaceId],
 ) -> Result<ChartMap, QuadError> {
@@ -157,13 +162,31 @@ pub fn map_chart(
         })
         .collect();
     let n = global.len();
-    // Boundary conditions by arc length along every side.
+    // Boundary conditions by arc length along every side, between the corners' positions:
+    // rectangle corners at their integer points, flat octagon corners pushed outward so the
+    // domain is strictly convex there (an interior region touching only the two sides at a
+    // flat corner would otherwise collapse onto the rectangle's side).
+    let nc = rect.corners.len();
+    let corner_pos: Vec<[f64; 2]> = (0..nc)
+        .map(|i| {
+            let p = rect.corner_uv[i];
+            let p = [p[0] as f64, p[1] as f64];
+            if rect.is_rectangle_corner(i) {
+                p
+            } else {
+                let d = DIRS[rect.dirs[i] as usize];
+                // Outward normal of a counter-clockwise side: its direction turned clockwise.
+                [
+                    p[0] + FLAT_CORNER_OFFSET * d[1] as f64,
+                    p[1] - FLAT_CORNER_OFFSET * d[0] as f64,
+                ]
+            }
+        })
+        .collect();
     let mut uv = vec![[0.0f64; 2]; n];
-    for i in 0..rect.corners.len() {
+    for i in 0..nc {
         let vs = rect.side_vertices(i);
-        let k = sides.side_count(rect.sides[i].0) as f64;
-        let d = DIRS[rect.dirs[i] as usize];
-        let start = rect.corner_uv[i];
+        let (start, end) = (corner_pos[i], corner_pos[(i + 1) % nc]);
         let mut acc = vec![0.0; vs.len()];
         for j in 1..vs.len() {
             acc[j] = acc[j - 1] + norm(sub(mesh.position(vs[j]), mesh.position(vs[j - 1])));
@@ -177,8 +200,8 @@ pub fn map_chart(
             };
             let li = local[&v.0];
             uv[li] = [
-                start[0] as f64 + t * k * d[0] as f64,
-                start[1] as f64 + t * k * d[1] as f64,
+                start[0] + t * (end[0] - start[0]),
+                start[1] + t * (end[1] - start[1]),
             ];
         }
     }
