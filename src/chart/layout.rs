@@ -897,10 +897,6 @@ pub fn build_layout(
     // ~180° chart corner on the contour) and no chart corner has a straight angle at the
     // extremum. All chords are straight segments of one map meeting only at their ends, traced
     // and embedded exactly (no snapping), so they can neither cross nor touch.
-    let t_caps = std::time::Instant::now();
-    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-        eprintln!("t-junction paths {:.3} s", t1.elapsed().as_secs_f64());
-    }
     let mut flat_centers: HashSet<u32> = HashSet::new();
     for &node in &cap_nodes {
         let c = cap_contour[&node];
@@ -935,9 +931,6 @@ pub fn build_layout(
                 split_cap_spokes(&mut b, center, c, &corners)?;
             }
         }
-    }
-    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-        eprintln!("cap splits {:.3} s", t_caps.elapsed().as_secs_f64());
     }
     let t_removal_seconds = t1.elapsed().as_secs_f64();
 
@@ -999,6 +992,31 @@ fn embed_cap_chord(
     Ok(())
 }
 
+/// The cap's Tutte map centred on the extremum: every vertex's position, the extremum's, and
+/// those of `targets`.
+type CapMap = (HashMap<u32, [f64; 2]>, [f64; 2], Vec<[f64; 2]>);
+
+fn centred_cap_map(
+    b: &Builder,
+    center: VertexId,
+    c: usize,
+    corners: &[VertexId],
+    targets: &[VertexId],
+) -> Result<CapMap, LayoutError> {
+    let faces = cap_faces(b, center, c);
+    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
+        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+    let apex = map
+        .uv_of(center)
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
+    let t = targets
+        .iter()
+        .map(|&p| map.uv_of(p))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+    Ok((map.global_uv(), apex, t))
+}
+
 /// Splits a cap into a ring of `n` quads around a central patch (one quad for `n = 4`, else
 /// `n / 2` quads around the extremum); see the caps step of [`build_layout`].
 fn split_cap_ring(
@@ -1008,18 +1026,7 @@ fn split_cap_ring(
     corners: &[VertexId],
 ) -> Result<(), LayoutError> {
     let n = corners.len();
-    let faces = cap_faces(b, center, c);
-    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
-        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-    let mut uv = map.global_uv();
-    let apex = map
-        .uv_of(center)
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
-    let targets = corners
-        .iter()
-        .map(|&p| map.uv_of(p))
-        .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, corners)?;
     // The ring must be convex around the extremum: consecutive corners less than half a turn
     // apart as seen from it.
     let ang: Vec<f64> = targets
@@ -1088,18 +1095,7 @@ fn split_cap_spokes(
     corners: &[VertexId],
 ) -> Result<(), LayoutError> {
     let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
-    let faces = cap_faces(b, center, c);
-    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
-        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-    let mut uv = map.global_uv();
-    let apex = map
-        .uv_of(center)
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
-    let targets = spokes
-        .iter()
-        .map(|&p| map.uv_of(p))
-        .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, &spokes)?;
     let cones = super::disk::chord_cones(apex, &targets);
     for (i, &p) in spokes.iter().enumerate() {
         embed_cap_chord(b, center, c, &mut uv, center, p, Some(cones[i]))?;

@@ -163,32 +163,19 @@ pub fn quadrangulate(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulat
             max: MAX_QUADS,
         });
     }
-    let t_sides = t0.elapsed().as_secs_f64();
     let prep = map::prepare(layout, &sides)?;
-    let t_prep = t0.elapsed().as_secs_f64();
     let maps = map::map_all(&prep, &sides)?;
-    let t_maps = t0.elapsed().as_secs_f64();
     let uniform_fallbacks = maps.iter().filter(|m| m.uniform_fallback).count();
     let split_edges = prep.split_edges;
     let mut mesh = extract::extract(layout, &sides, &maps)?;
     if opts.smooth > 0 {
         smooth::smooth(&mut mesh, &prep.mesh, opts.smooth);
     }
-    let t_extract = t0.elapsed().as_secs_f64();
     let repaired = if opts.untangle {
         smooth::untangle(&mut mesh, &prep.mesh, &prep.faces)
     } else {
         0
     };
-    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-        eprintln!(
-            "quad stages: sides {t_sides:.3} prepare {:.3} maps {:.3} extract {:.3} repair {:.3}",
-            t_prep - t_sides,
-            t_maps - t_prep,
-            t_extract - t_maps,
-            t0.elapsed().as_secs_f64() - t_extract
-        );
-    }
     Ok(Quadrangulation {
         mesh,
         sides,

@@ -56,15 +56,8 @@ pub fn scaled_jacobian_against(p: &[[f64; 3]; 4], n: [f64; 3]) -> f64 {
     m
 }
 
-/// Runs `steps` relaxation steps on the non-corner vertices of `quads`, reprojecting onto
-/// `surface`.
-pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
-    if steps == 0 {
-        return;
-    }
-    let faces = surface.face_indices();
-    let bvh = Bvh::new(surface.positions(), &faces);
-    let normals: Vec<[f64; 3]> = surface.face_ids().map(|f| surface.face_normal(f)).collect();
+/// Neighbours of every vertex and the quads around it.
+fn adjacency(quads: &QuadMesh) -> (Vec<Vec<u32>>, Vec<Vec<u32>>) {
     let n = quads.positions.len();
     let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -80,6 +73,20 @@ pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
             }
         }
     }
+    (nbrs, around)
+}
+
+/// Runs `steps` relaxation steps on the non-corner vertices of `quads`, reprojecting onto
+/// `surface`.
+pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
+    if steps == 0 {
+        return;
+    }
+    let faces = surface.face_indices();
+    let bvh = Bvh::new(surface.positions(), &faces);
+    let normals: Vec<[f64; 3]> = surface.face_ids().map(|f| surface.face_normal(f)).collect();
+    let n = quads.positions.len();
+    let (nbrs, around) = adjacency(quads);
     let local_min = |pos: &[[f64; 3]], v: usize| {
         around[v]
             .iter()
@@ -144,17 +151,6 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
     }
     // Their neighbours too: a vertex on a side belongs to two charts.
     let mut near = poor.clone();
-    for (qi, q) in quads.quads.iter().enumerate() {
-        if q.iter()
-            .any(|&v| quads.kind[v as usize] != VertexKind::Interior)
-            && poor.contains(&quads.chart[qi])
-        {
-            for &v in q {
-                near.insert(quads.chart[qi]);
-                let _ = v;
-            }
-        }
-    }
     let mut side_charts: std::collections::HashMap<u32, Vec<u32>> = Default::default();
     for (qi, q) in quads.quads.iter().enumerate() {
         for &v in q {
@@ -184,20 +180,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
         })
         .collect();
     let n = quads.positions.len();
-    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
-    let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (qi, q) in quads.quads.iter().enumerate() {
-        for i in 0..4 {
-            around[q[i] as usize].push(qi as u32);
-            let (a, b) = (q[i], q[(i + 1) % 4]);
-            if !nbrs[a as usize].contains(&b) {
-                nbrs[a as usize].push(b);
-            }
-            if !nbrs[b as usize].contains(&a) {
-                nbrs[b as usize].push(a);
-            }
-        }
-    }
+    let (nbrs, around) = adjacency(quads);
     // Reference normal of every quad: the surface normals at its corners, summed. Measuring
     // the Jacobians against it (not against the quad's own normal) rejects moves that would
     // flip a whole quad over.
