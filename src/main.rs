@@ -22,7 +22,8 @@ use topchart::topology::critical;
 functions to quadrangulations\").\n\nMESH arguments are files (.obj .off .ply .stl) or \
 builtin:NAME for a generated shape (builtin:sphere, builtin:torus, builtin:tetrahedron, \
 builtin:octahedron). Vertex and face numbers in messages are 0-based positions in the file.\n\n\
-Exit codes: 0 success, 2 invalid input or usage, 1 internal error.",
+Exit codes: 0 success, 2 invalid input or usage, 1 internal error (for `compare`: 1 means \
+not equivalent).",
     after_help = "Examples:\n  topchart info builtin:torus\n  topchart info horse.ply --json\n  \
 topchart field horse.ply -o out/\n  topchart field cactus.off --field height:z -o out/"
 )]
@@ -104,6 +105,27 @@ enum Command {
     /// hatched) and DIR/quads-VIEW.png (quad edges, irregular vertices), VIEW = front, side
     /// and top.
     Render(RenderCmdArgs),
+    /// Say whether two layouts (output folders of `chart` or `remesh`) are structurally
+    /// equivalent, and if not, what differs.
+    ///
+    /// Equivalent means: the chart complexes are isomorphic — a one-to-one map of charts,
+    /// sides and nodes keeping adjacency, the cyclic order around every node (or all of them
+    /// reversed: a mirror image), chart kinds, and where the maxima, minima and saddles lie.
+    /// So both have the same numbers of quads and octagons, the same node valences and
+    /// isomorphic chart-adjacency graphs. Exit code (like `diff`): 0 equivalent, 1 not
+    /// equivalent, 2 a folder cannot be read.
+    Compare(CompareArgs),
+}
+
+#[derive(Args, Clone, Debug)]
+struct CompareArgs {
+    /// First layout folder (holding charts.ply and layout.json).
+    a: std::path::PathBuf,
+    /// Second layout folder.
+    b: std::path::PathBuf,
+    /// Print the comparison as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Picture size (shared by `remesh --render`, `demo` and `render`).
@@ -1009,6 +1031,48 @@ fn render(args: &RenderCmdArgs) -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn compare(args: &CompareArgs) -> Result<ExitCode, Error> {
+    let a = pipeline::read_layout_graph(&args.a)?;
+    let b = pipeline::read_layout_graph(&args.b)?;
+    let c = a.compare(&b);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&c).unwrap_or_default());
+    } else {
+        let describe = |s: &topchart::chart::compare::LayoutSummary| {
+            let valences: Vec<String> =
+                s.valences.iter().map(|(v, n)| format!("{n}×{v}")).collect();
+            format!(
+                "{} quads, {} octagons, {} nodes (valence {}), {} maxima, {} minima, {} saddles",
+                s.quads,
+                s.octagons,
+                s.nodes,
+                valences.join(" "),
+                s.maxima,
+                s.minima,
+                s.saddles
+            )
+        };
+        println!("A: {}", describe(&c.a));
+        println!("B: {}", describe(&c.b));
+        if c.equivalent {
+            println!(
+                "equivalent{}",
+                if c.mirrored { " (mirror images)" } else { "" }
+            );
+        } else {
+            println!("not equivalent:");
+            for d in &c.differences {
+                println!("  - {d}");
+            }
+        }
+    }
+    Ok(if c.equivalent {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
 fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
     if a.runs == 0 {
         return Err(Error::Field(topchart::field::FieldError::Spec(
@@ -1139,6 +1203,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => demo(args),
         Command::Bench(args) => bench(args),
         Command::Render(args) => render(args),
+        Command::Compare(args) => compare(args),
     };
     match result {
         Ok(code) => code,

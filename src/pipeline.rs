@@ -44,6 +44,14 @@ pub enum Error {
     /// The output directory exists and holds results.
     #[error("output directory {0} already holds results; pass --force to overwrite")]
     OutputExists(String),
+    /// A layout folder (`charts.ply` + `layout.json`) cannot be read as a layout.
+    #[error("{path}: {problem}")]
+    LayoutFile {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// Creating the output directory failed.
     #[error("cannot create output directory {path}: {error}")]
     OutputDir {
@@ -65,7 +73,7 @@ impl Error {
                 e,
                 crate::quad::QuadError::Option(_) | crate::quad::QuadError::TooMany { .. }
             ),
-            Error::OutputExists(_) | Error::OutputDir { .. } => true,
+            Error::OutputExists(_) | Error::OutputDir { .. } | Error::LayoutFile { .. } => true,
             Error::Render(e) => !matches!(e, crate::render::RenderError::Png { .. }),
         }
     }
@@ -159,6 +167,9 @@ pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
                 ..Default::default()
             },
         );
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            eprintln!("tips: {tips:?}");
+        }
         if tips.len() >= 2 {
             o.maxima = vec![Anchor::Vertex(tips[0].vertex.idx())];
             o.minima = tips[1..]
@@ -459,6 +470,135 @@ pub fn write_layout_outputs_with(
     crate::io::write_ply(&dir.join("charts.ply"), &out, Default::default())?;
     crate::io::write_text(&dir.join("layout.json"), &text)?;
     Ok(())
+}
+
+/// Reads a layout folder written by `chart` or `remesh` (`charts.ply` and `layout.json`) as a
+/// chart complex, for [`LayoutGraph::compare`](crate::chart::compare::LayoutGraph::compare).
+pub fn read_layout_graph(dir: &Path) -> Result<crate::chart::compare::LayoutGraph, Error> {
+    use crate::chart::compare::{ChartSpec, LayoutGraph};
+    use crate::topology::CriticalKind;
+    let json_path = dir.join("layout.json");
+    let ply_path = dir.join("charts.ply");
+    let bad = |path: &Path, problem: String| Error::LayoutFile {
+        path: path.display().to_string(),
+        problem,
+    };
+    let text = crate::io::read_file(&json_path)?;
+    let v: serde_json::Value = serde_json::from_slice(&text)
+        .map_err(|e| bad(&json_path, format!("not valid JSON: {e}")))?;
+    if v["format"] != "topchart-layout" {
+        return Err(bad(
+            &json_path,
+            "not a topchart layout (\"format\" is not \"topchart-layout\")".into(),
+        ));
+    }
+    let charts_json = v["charts"]
+        .as_array()
+        .ok_or_else(|| bad(&json_path, "no \"charts\" array".into()))?;
+    let n = charts_json.len();
+    let mut charts: Vec<Option<ChartSpec>> = vec![None; n];
+    for (i, c) in charts_json.iter().enumerate() {
+        let id = c["id"]
+            .as_u64()
+            .filter(|&id| (id as usize) < n)
+            .ok_or_else(|| {
+                bad(
+                    &json_path,
+                    format!("chart {i}: id missing or not in 0..{n}"),
+                )
+            })? as usize;
+        let kind = match c["kind"].as_str() {
+            Some("quad") => crate::chart::ChartKind::Quad,
+            Some("octagon") => crate::chart::ChartKind::Octagon,
+            _ => {
+                return Err(bad(
+                    &json_path,
+                    format!("chart {id}: kind is not quad or octagon"),
+                ));
+            }
+        };
+        let corners = c["corners"]
+            .as_array()
+            .and_then(|a| {
+                a.iter()
+                    .map(|x| x.as_u64().and_then(|x| u32::try_from(x).ok()))
+                    .collect::<Option<Vec<u32>>>()
+            })
+            .ok_or_else(|| {
+                bad(
+                    &json_path,
+                    format!("chart {id}: corners are not vertex indices"),
+                )
+            })?;
+        if charts[id].replace(ChartSpec { kind, corners }).is_some() {
+            return Err(bad(&json_path, format!("chart id {id} appears twice")));
+        }
+    }
+    let charts: Vec<ChartSpec> = charts.into_iter().flatten().collect();
+    let mut critical = Vec::new();
+    for (i, c) in v["critical_points"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .enumerate()
+    {
+        let vertex = c["vertex"].as_u64().and_then(|x| u32::try_from(x).ok());
+        let kind = match c["kind"].as_str() {
+            Some("maximum") => Some(CriticalKind::Maximum),
+            Some("minimum") => Some(CriticalKind::Minimum),
+            Some("saddle") => Some(CriticalKind::Saddle),
+            _ => None,
+        };
+        let multiplicity = c["multiplicity"].as_u64().unwrap_or(1) as u32;
+        let value = c["value"].as_f64().unwrap_or(f64::NAN);
+        match (vertex, kind) {
+            (Some(vertex), Some(kind)) => critical.push(CriticalPoint {
+                vertex: crate::mesh::VertexId(vertex),
+                kind,
+                multiplicity,
+                value,
+            }),
+            _ => {
+                return Err(bad(
+                    &json_path,
+                    format!("critical point {i}: needs a vertex and a kind"),
+                ));
+            }
+        }
+    }
+    let bytes = crate::io::read_file(&ply_path)?;
+    let soup = crate::io::read_ply(&bytes).map_err(|e| bad(&ply_path, e.to_string()))?;
+    let chart_of_face: Vec<u32> = crate::io::read_ply_face_property(&bytes, "chart")
+        .map_err(|e| bad(&ply_path, e.to_string()))?
+        .iter()
+        .enumerate()
+        .map(|(f, &c)| {
+            if c >= 0.0 && c < n as f64 && c.fract() == 0.0 {
+                Ok(c as u32)
+            } else {
+                Err(bad(
+                    &ply_path,
+                    format!("face {f}: chart {c} is not a chart id in 0..{n}"),
+                ))
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    if let Some(&(v, ..)) = charts
+        .iter()
+        .flat_map(|c| c.corners.iter().map(|&v| (v, ())))
+        .find(|&(v, _)| v as usize >= soup.positions.len())
+        .as_ref()
+    {
+        return Err(bad(
+            &json_path,
+            format!(
+                "corner vertex {v} is not a vertex of charts.ply ({} vertices)",
+                soup.positions.len()
+            ),
+        ));
+    }
+    LayoutGraph::new(&soup.triangles, &chart_of_face, &charts, &critical)
+        .map_err(|e| bad(dir, e.to_string()))
 }
 
 /// Whether each chart (by id) is an octagon.

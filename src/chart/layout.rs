@@ -916,8 +916,18 @@ pub fn build_layout(
         // The ring split; where its straight chords do not fit (a cap whose corners leave a
         // gap of half a turn as seen from the extremum, or no room for a ring point), the
         // cap is split by spokes to every other corner instead.
+        // Ring radii are tried in turn (exact chords can pass too close to a vertex at one
+        // radius and not at another), so the split does not hinge on one placement.
         let snapshot = b.clone();
-        match split_cap_ring(&mut b, center, c, &corners) {
+        let mut result = Err(fail("no ring radius tried"));
+        for &rho in &RING_RADII {
+            result = split_cap_ring(&mut b, center, c, &corners, rho);
+            if result.is_ok() {
+                break;
+            }
+            b = snapshot.clone();
+        }
+        match result {
             Ok(()) => {
                 if n == 4 {
                     flat_centers.insert(center.0);
@@ -1024,35 +1034,114 @@ fn split_cap_ring(
     center: VertexId,
     c: usize,
     corners: &[VertexId],
+    rho: f64,
 ) -> Result<(), LayoutError> {
     let n = corners.len();
     let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, corners)?;
-    // The ring must be convex around the extremum: consecutive corners less than half a turn
-    // apart as seen from it.
+    // The ring must be convex around the extremum: consecutive ring points less than half a
+    // turn apart as seen from it. Ring points start on their corners' rays and are spread
+    // towards equal angles as far as needed (corners of a cap often come in close pairs, a
+    // half turn apart), as long as no chord corner → ring point crosses another or the ring
+    // (checked in the map, where chords are straight).
+    let tau = std::f64::consts::TAU;
     let ang: Vec<f64> = targets
         .iter()
         .map(|t| (t[1] - apex[1]).atan2(t[0] - apex[0]))
         .collect();
     // The corners' order may run either way around the map.
     let ccw = (0..n)
-        .map(|i| (ang[(i + 1) % n] - ang[i]).rem_euclid(std::f64::consts::TAU))
+        .map(|i| (ang[(i + 1) % n] - ang[i]).rem_euclid(tau))
         .sum::<f64>()
-        < 1.5 * std::f64::consts::TAU;
-    for i in 0..n {
-        let d = ang[(i + 1) % n] - ang[i];
-        let gap = if ccw { d } else { -d }.rem_euclid(std::f64::consts::TAU);
-        if !(gap > 0.05 && gap < 0.9 * std::f64::consts::PI) {
+        < 1.5 * tau;
+    let sign = if ccw { 1.0 } else { -1.0 };
+    // Unwrapped angles in the corners' direction of travel.
+    let mut alpha = vec![0.0; n];
+    for i in 1..n {
+        let gap = (sign * (ang[i] - ang[i - 1])).rem_euclid(tau);
+        if !(gap > 0.02) {
             return Err(fail(format!(
                 "cap of vertex {center}: corners {} and {} are {gap:.2} rad apart",
-                corners[i],
-                corners[(i + 1) % n]
+                corners[i - 1],
+                corners[i]
             )));
         }
+        alpha[i] = alpha[i - 1] + gap;
     }
+    if !(tau - alpha[n - 1] > 0.02) {
+        return Err(fail(format!(
+            "cap of vertex {center}: corners wind {:.2} rad around the extremum",
+            alpha[n - 1]
+        )));
+    }
+    let phi = (0..n)
+        .map(|i| alpha[i] - tau * i as f64 / n as f64)
+        .sum::<f64>()
+        / n as f64;
+    let spread = |t: f64| -> Vec<f64> {
+        (0..n)
+            .map(|i| alpha[i] + t * (phi + tau * i as f64 / n as f64 - alpha[i]))
+            .collect()
+    };
+    let fits = |beta: &[f64]| {
+        (0..n).all(|i| {
+            let gap = if i + 1 < n {
+                beta[i + 1] - beta[i]
+            } else {
+                beta[0] + tau - beta[i]
+            };
+            gap > 0.05
+                && gap < 0.9 * std::f64::consts::PI
+                && (beta[i] - alpha[i]).abs() <= MAX_RING_TURN
+        })
+    };
+    let towards = |beta: &[f64]| -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|i| {
+                let t = targets[i];
+                let theta = ang[0] + sign * beta[i];
+                let len = ((t[0] - apex[0]).powi(2) + (t[1] - apex[1]).powi(2)).sqrt();
+                [apex[0] + len * theta.cos(), apex[1] + len * theta.sin()]
+            })
+            .collect()
+    };
+    let untangled = |beta: &[f64]| {
+        let ring: Vec<[f64; 2]> = towards(beta)
+            .iter()
+            .map(|q| {
+                [
+                    apex[0] + rho * (q[0] - apex[0]),
+                    apex[1] + rho * (q[1] - apex[1]),
+                ]
+            })
+            .collect();
+        let mut segs: Vec<([f64; 2], [f64; 2], usize, usize)> = Vec::new();
+        for i in 0..n {
+            // Endpoint ids: corners 0..n, ring points n..2n.
+            segs.push((targets[i], ring[i], i, n + i));
+            segs.push((ring[i], ring[(i + 1) % n], n + i, n + (i + 1) % n));
+        }
+        segs.iter().enumerate().all(|(i, x)| {
+            segs[i + 1..].iter().all(|y| {
+                let shared = [x.2, x.3].iter().any(|e| *e == y.2 || *e == y.3);
+                shared || !segments_cross(x.0, x.1, y.0, y.1)
+            })
+        })
+    };
+    let beta = (0..=20)
+        .map(|k| spread(k as f64 / 20.0))
+        .find(|b| fits(b) && untangled(b))
+        .ok_or_else(|| {
+            fail(format!(
+                "cap of vertex {center}: no convex ring fits its {n} corners (gaps up to {:.2} rad)",
+                (0..n)
+                    .map(|i| if i + 1 < n { alpha[i + 1] - alpha[i] } else { tau - alpha[i] })
+                    .fold(0.0, f64::max)
+            ))
+        })?;
     let mut ring = Vec::with_capacity(n);
-    for (&p, &t) in corners.iter().zip(&targets) {
+    for (&p, &q) in corners.iter().zip(&towards(&beta)) {
         let faces = cap_faces(b, center, c);
-        let r = insert_ring_point(&mut b.mesh, &faces, &mut uv, apex, t).ok_or_else(|| {
+        let r = insert_ring_point(&mut b.mesh, &faces, &mut uv, apex, q, rho).ok_or_else(|| {
             fail(format!(
                 "cap of vertex {center}: no room for a ring point towards corner {p}"
             ))
@@ -1066,8 +1155,16 @@ fn split_cap_ring(
         embed_cap_chord(b, center, c, &mut uv, ring[i], ring[(i + 1) % n], None)?;
     }
     if n >= 6 {
-        for i in (0..n).step_by(2) {
-            embed_cap_chord(b, center, c, &mut uv, center, ring[i], None)?;
+        // Chords from the extremum crowd around it: each may snap to vertices, but only
+        // inside its own cone of directions, so they cannot touch.
+        let spokes: Vec<VertexId> = ring.iter().step_by(2).copied().collect();
+        let ends: Vec<[f64; 2]> = spokes
+            .iter()
+            .map(|v| uv.get(&v.0).copied().unwrap_or(apex))
+            .collect();
+        let cones = super::disk::chord_cones(apex, &ends);
+        for (k, &r) in spokes.iter().enumerate() {
+            embed_cap_chord(b, center, c, &mut uv, center, r, Some(cones[k]))?;
         }
     }
     // Exact chords may pass very close to vertices: no sliver below the layout's limit.
@@ -1103,18 +1200,34 @@ fn split_cap_spokes(
     Ok(())
 }
 
-/// Fraction of the way from the extremum to a corner at which its ring point goes.
-const RING_RADIUS: f64 = 0.5;
+/// How far (radians) a ring point may turn away from its corner's ray: further, the outer
+/// quads get too skewed to map well (an inverted quad on a horse hoof at 1.5).
+const MAX_RING_TURN: f64 = 1.0;
+
+/// Fractions of the way from the extremum to a corner at which ring points go, in the
+/// order tried.
+const RING_RADII: [f64; 4] = [0.5, 0.4, 0.6, 0.3];
+
+/// Whether the closed segments `a–b` and `c–d` of the plane intersect.
+fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+    (d1 * d2 <= 0.0) && (d3 * d4 <= 0.0)
+}
 
 /// Inserts a vertex at the point `apex + ρ (corner − apex)` of the cap map (`ρ` near
-/// [`RING_RADIUS`], nudged so the point is well inside a face), splitting the face there;
-/// records its map position in `uv`.
+/// `radius`, nudged so the point is well inside a face), splitting the face there; records
+/// its map position in `uv`.
 fn insert_ring_point(
     mesh: &mut TriMesh,
     faces: &[FaceId],
     uv: &mut HashMap<u32, [f64; 2]>,
     apex: [f64; 2],
     corner: [f64; 2],
+    radius: f64,
 ) -> Option<VertexId> {
     let area = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
         (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
@@ -1123,9 +1236,9 @@ fn insert_ring_point(
     for k in 0..15 {
         let step = 0.02 * (k as u32).div_ceil(2) as f64;
         let rho = if k % 2 == 0 {
-            RING_RADIUS + step
+            radius + step
         } else {
-            RING_RADIUS - step
+            radius - step
         };
         let q = [
             apex[0] + rho * (corner[0] - apex[0]),

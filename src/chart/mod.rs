@@ -5,7 +5,9 @@
 //! - [`regions`]: faces grouped into regions bounded by curves.
 //! - [`disk`]: disk regions mapped to the unit disk; straight chords back on the surface.
 //! - [`layout`]: the algorithm end to end ([`build_layout`]).
+//! - [`compare`]: structural equivalence of two layouts (isomorphic chart complexes).
 
+pub mod compare;
 pub mod curves;
 pub mod disk;
 pub mod regions;

@@ -3,3 +3,4 @@
 
 pub mod fuzz_pipeline;
 pub mod meshgen;
+pub mod poses;
