@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 use topchart::field::eigen::{EigenOptions, smallest_generalized_eigenpairs};
-use topchart::field::solver::{Cholesky, DirichletSolver, SolverError, SymmetricMatrix};
+use topchart::field::solver::{Cholesky, DirichletSolver, Precision, SolverError, SymmetricMatrix};
 
 fn grid_laplacian(nx: usize, ny: usize) -> Result<SymmetricMatrix, SolverError> {
     let mut e = Vec::with_capacity(2 * nx * ny);
@@ -28,6 +28,31 @@ fn ms(t: Instant) -> f64 {
 }
 
 fn main() -> Result<(), SolverError> {
+    // Double versus mixed precision on one grid (same matrix, same right-hand side).
+    for side in [448usize, 896] {
+        let n = side * side;
+        let a = grid_laplacian(side, side)?.add_diagonal(&vec![1e-6; n])?;
+        let rhs: Vec<f64> = (0..n).map(|i| (i % 7) as f64 - 3.0).collect();
+        let mut xs = Vec::new();
+        for p in [Precision::Double, Precision::Mixed] {
+            let t = Instant::now();
+            let chol = Cholesky::factor_with(a.clone(), p)?;
+            let t_factor = ms(t);
+            let t = Instant::now();
+            xs.push(chol.solve(&rhs)?);
+            println!(
+                "n = {n:>7} {p:?}: factor {t_factor:8.1} ms | solve {:7.1} ms",
+                ms(t)
+            );
+        }
+        let d = xs[0]
+            .iter()
+            .zip(&xs[1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let s = xs[0].iter().map(|a| a.abs()).fold(0.0, f64::max);
+        println!("  max difference {:.1e} of max |x| {s:.1e}", d);
+    }
     for side in [224usize, 448] {
         let n = side * side;
         let l = grid_laplacian(side, side)?;

@@ -12,7 +12,9 @@
 //! Ritz vectors if the wanted pairs have not converged when the basis is full.
 //! Small problems (`n <= dense_threshold`) are solved densely.
 
-use crate::field::solver::{Cholesky, SolverError, SymmetricMatrix, check_mass, hash_unit};
+use crate::field::solver::{
+    Cholesky, Precision, SolverError, SymmetricMatrix, check_mass, hash_unit,
+};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
 use faer::linalg::matmul::matmul;
@@ -352,7 +354,9 @@ fn krylov_eigenpairs(
         None => 1e-8 * n as f64 / tr_m,
     };
     let shifted_diag: Vec<f64> = mass.iter().map(|m| sigma * m).collect();
-    let factor = Cholesky::factor(&l.add_diagonal(&shifted_diag)?)?;
+    // Double precision: Lanczos makes many solves, each several times slower in mixed
+    // precision (which only the single solve of a harmonic field can afford).
+    let factor = Cholesky::factor_with(l.add_diagonal(&shifted_diag)?, Precision::Double)?;
 
     let mut v = vec![0.0f64; n * (dmax + b)];
     let mut w = vec![0.0f64; n * b];

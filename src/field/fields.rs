@@ -255,7 +255,9 @@ fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f
     let solver = DirichletSolver::new(matrix, &idx)?;
     let mut x = solver.solve(&vals, None)?;
     let zeros = vec![0.0; vals.len()];
-    for _ in 0..1 {
+    // Mixed-precision solves iterate to f64 round-off themselves.
+    let steps = usize::from(solver.precision() == crate::field::solver::Precision::Double);
+    for _ in 0..steps {
         let mut r = matrix.mul_vec(&x)?;
         for v in &mut r {
             *v = -*v;

@@ -94,6 +94,16 @@ pub enum SolverError {
         /// Largest relative residual among the wanted pairs at exit.
         residual: f64,
     },
+    /// A mixed-precision solve did not reach `f64` accuracy.
+    #[error(
+        "mixed-precision solve did not converge after {iterations} iterations (relative residual {residual:e})"
+    )]
+    SolveNotConverged {
+        /// Iterations performed.
+        iterations: usize,
+        /// Relative residual at exit.
+        residual: f64,
+    },
     /// Workspace allocation failed.
     #[error("out of memory")]
     OutOfMemory,
@@ -502,6 +512,63 @@ pub(crate) fn hash_unit(i: usize, salt: u64) -> f64 {
 /// numerically singular.
 const SINGULAR_CONDITION: f64 = 1e14;
 
+/// Precision of a [`Cholesky`] factor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// `f64` factor: solves are two triangular solves.
+    Double,
+    /// `f32` factor (half the memory of the factor, which dominates the pipeline's peak on
+    /// big meshes, and a faster factorization) kept with the `f64` matrix: every solve runs
+    /// conjugate gradients in `f64` preconditioned by the `f32` factor until the residual is
+    /// at `f64` round-off level (a few iterations), so results match [`Precision::Double`].
+    Mixed,
+}
+
+/// Unknowns from which [`Cholesky::factor`] uses [`Precision::Mixed`]: about 500 000 (a
+/// mesh of a million triangles), where the factor takes gigabytes.
+pub const MIXED_PRECISION_MIN: usize = 500_000;
+
+/// Relative residual at which mixed-precision solves stop.
+const MIXED_TOLERANCE: f64 = 1e-14;
+
+/// Iteration cap of mixed-precision solves (each is one pair of `f32` triangular solves).
+const MIXED_MAX_ITERATIONS: usize = 60;
+
+#[derive(Debug)]
+enum Factor {
+    Double(Vec<f64>),
+    Mixed {
+        values: Vec<f32>,
+        a: SymmetricMatrix,
+        /// The `f64` factor, made only if a solve does not converge with the `f32` one.
+        fallback: std::sync::OnceLock<Result<Vec<f64>, SolverError>>,
+    },
+}
+
+/// Numeric `f64` factorization of `a` for `symbolic`.
+fn numeric_f64(
+    symbolic: &SymbolicCholesky<usize>,
+    a: &SymmetricMatrix,
+) -> Result<Vec<f64>, SolverError> {
+    let par = factor_par(a.n);
+    let mut values = vec![0.0f64; symbolic.len_val()];
+    let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+    let mut buf = mem_buffer(req)?;
+    // The low-level API reports the *dense* `LltError` (only `NonPositivePivot`).
+    symbolic
+        .factorize_numeric_llt::<f64>(
+            &mut values,
+            a.as_faer(),
+            Side::Lower,
+            LltRegularization::default(),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .map_err(|_| SolverError::NotPositiveDefinite)?;
+    Ok(values)
+}
+
 /// Sparse Cholesky factor `A = P^T L L^T P` (AMD ordering), computed once and
 /// reused for any number of right-hand sides.
 #[derive(Debug)]
@@ -509,7 +576,7 @@ pub struct Cholesky {
     n: usize,
     /// `None` only for `n == 0`.
     symbolic: Option<SymbolicCholesky<usize>>,
-    values: Vec<f64>,
+    factor: Factor,
 }
 
 fn mem_buffer(req: StackReq) -> Result<MemBuffer, SolverError> {
@@ -518,52 +585,106 @@ fn mem_buffer(req: StackReq) -> Result<MemBuffer, SolverError> {
 
 impl Cholesky {
     /// Factors a symmetric positive definite matrix (symbolic analysis with
-    /// AMD ordering, then numeric factorization, sequential).
+    /// AMD ordering, then numeric factorization, sequential below 150 000 unknowns), in
+    /// [`Precision::Mixed`] from [`MIXED_PRECISION_MIN`] unknowns on, else in `f64`.
     ///
     /// Returns [`SolverError::NotPositiveDefinite`] if a non-positive pivot
     /// is met, or if a cheap condition estimate (one extra solve) exceeds
     /// `1e14`, i.e. the matrix is numerically singular (e.g. a Laplacian
     /// without constraints).
     pub fn factor(a: &SymmetricMatrix) -> Result<Self, SolverError> {
+        Self::factor_owned(a.clone())
+    }
+
+    /// [`Cholesky::factor`] taking the matrix (kept by mixed-precision factors, dropped
+    /// otherwise).
+    pub fn factor_owned(a: SymmetricMatrix) -> Result<Self, SolverError> {
+        let precision = if a.n >= MIXED_PRECISION_MIN {
+            Precision::Mixed
+        } else {
+            Precision::Double
+        };
+        Self::factor_with(a, precision)
+    }
+
+    /// Factors `a` in the given precision (see [`Cholesky::factor`]).
+    pub fn factor_with(a: SymmetricMatrix, precision: Precision) -> Result<Self, SolverError> {
         let n = a.n;
         if n == 0 {
             return Ok(Self {
                 n,
                 symbolic: None,
-                values: Vec::new(),
+                factor: Factor::Double(Vec::new()),
             });
         }
-        let mat = a.as_faer();
         let symbolic = factorize_symbolic_cholesky(
-            mat.symbolic(),
+            a.as_faer().symbolic(),
             Side::Lower,
             SymmetricOrdering::Amd,
             Default::default(),
         )
         .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
-        let mut values = vec![0.0f64; symbolic.len_val()];
         let par = factor_par(n);
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
-        let mut buf = mem_buffer(req)?;
-        let res = symbolic.factorize_numeric_llt::<f64>(
-            &mut values,
-            mat,
-            Side::Lower,
-            LltRegularization::default(),
-            par,
-            MemStack::new(&mut buf),
-            Default::default(),
-        );
-        // The low-level API reports the *dense* `LltError` (only
-        // `NonPositivePivot`), not `faer::sparse::linalg::LltError`.
-        if res.is_err() {
-            return Err(SolverError::NotPositiveDefinite);
-        }
-        drop(buf);
+        let norm = a.norm_inf();
+        let nnz_a = a.nnz();
+        let debug = |bytes: usize, scratch: usize| {
+            if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                eprintln!(
+                    "cholesky: n {n}, nnz(A) {nnz_a}, nnz(L) {} ({} MB), scratch {} MB, {precision:?}",
+                    symbolic.len_val(),
+                    (symbolic.len_val() * bytes) >> 20,
+                    scratch >> 20
+                );
+            }
+        };
+        let factor = match precision {
+            Precision::Double => {
+                debug(
+                    8,
+                    symbolic
+                        .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                        .unaligned_bytes_required(),
+                );
+                Factor::Double(numeric_f64(&symbolic, &a)?)
+            }
+            Precision::Mixed => {
+                let mut values = vec![0.0f32; symbolic.len_val()];
+                let a32: Vec<f32> = a.values.iter().map(|&v| v as f32).collect();
+                let mat32 = SparseColMatRef::new(a.as_faer().symbolic(), &a32);
+                let req = symbolic.factorize_numeric_llt_scratch::<f32>(par, Default::default());
+                debug(4, req.unaligned_bytes_required());
+                let mut buf = mem_buffer(req)?;
+                let ok = symbolic
+                    .factorize_numeric_llt::<f32>(
+                        &mut values,
+                        mat32,
+                        Side::Lower,
+                        LltRegularization::default(),
+                        par,
+                        MemStack::new(&mut buf),
+                        Default::default(),
+                    )
+                    .is_ok()
+                    && values.iter().all(|v| v.is_finite());
+                drop((buf, a32));
+                if ok {
+                    Factor::Mixed {
+                        values,
+                        a,
+                        fallback: std::sync::OnceLock::new(),
+                    }
+                } else {
+                    // Too ill-conditioned for f32 pivots (or not positive definite,
+                    // which the f64 factorization then reports).
+                    drop(values);
+                    Factor::Double(numeric_f64(&symbolic, &a)?)
+                }
+            }
+        };
         let chol = Self {
             n,
             symbolic: Some(symbolic),
-            values,
+            factor,
         };
         // Cheap singularity detection: ||A|| ||A^{-1} b|| / ||b|| is a lower
         // bound on cond_inf(A).
@@ -571,11 +692,19 @@ impl Cholesky {
         let x = chol.solve(&b)?;
         let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let bmax = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let est = a.norm_inf() * xmax / bmax;
+        let est = norm * xmax / bmax;
         if !est.is_finite() || est > SINGULAR_CONDITION {
             return Err(SolverError::NotPositiveDefinite);
         }
         Ok(chol)
+    }
+
+    /// The factor's precision.
+    pub fn precision(&self) -> Precision {
+        match self.factor {
+            Factor::Double(_) => Precision::Double,
+            Factor::Mixed { .. } => Precision::Mixed,
+        }
     }
 
     /// Dimension `n`.
@@ -607,7 +736,7 @@ impl Cholesky {
     }
 
     /// Solves `A X = B` in place for a faer matrix `B` with `n` rows.
-    pub fn solve_mat_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolverError> {
+    pub fn solve_mat_in_place(&self, mut rhs: MatMut<'_, f64>) -> Result<(), SolverError> {
         check_len(self.n, rhs.nrows())?;
         let Some(symbolic) = &self.symbolic else {
             return Ok(());
@@ -615,14 +744,112 @@ impl Cholesky {
         if rhs.ncols() == 0 {
             return Ok(());
         }
-        let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq);
-        let mut buf = mem_buffer(req)?;
-        LltRef::<'_, usize, f64>::new(symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            Par::Seq,
-            MemStack::new(&mut buf),
-        );
+        match &self.factor {
+            Factor::Double(values) => {
+                let req = symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq);
+                let mut buf = mem_buffer(req)?;
+                LltRef::<'_, usize, f64>::new(symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(&mut buf),
+                );
+            }
+            Factor::Mixed {
+                values,
+                a,
+                fallback,
+            } => {
+                let req = symbolic.solve_in_place_scratch::<f32>(1, Par::Seq);
+                let mut buf = mem_buffer(req)?;
+                let llt = LltRef::<'_, usize, f32>::new(symbolic, values);
+                let mut z32 = vec![0.0f32; self.n];
+                // z = M⁻¹ r with the f32 factor.
+                let mut precondition = |r: &[f64], z: &mut [f64]| {
+                    for (a, &b) in z32.iter_mut().zip(r) {
+                        *a = b as f32;
+                    }
+                    llt.solve_in_place_with_conj(
+                        Conj::No,
+                        MatMut::from_column_major_slice_mut(&mut z32, self.n, 1),
+                        Par::Seq,
+                        MemStack::new(&mut buf),
+                    );
+                    for (a, &b) in z.iter_mut().zip(&z32) {
+                        *a = b as f64;
+                    }
+                };
+                let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+                let n = self.n;
+                let (mut r, mut z, mut p, mut ap) =
+                    (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                for j in 0..rhs.ncols() {
+                    let b: Vec<f64> = (0..n).map(|i| rhs[(i, j)]).collect();
+                    let bnorm = dot(&b, &b).sqrt();
+                    let mut x = vec![0.0; n];
+                    if bnorm > 0.0 {
+                        r.copy_from_slice(&b);
+                        precondition(&r, &mut z);
+                        p.copy_from_slice(&z);
+                        let mut rz = dot(&r, &z);
+                        let mut converged = false;
+                        let mut iterations = 0;
+                        for _ in 0..MIXED_MAX_ITERATIONS {
+                            iterations += 1;
+                            a.mul_vec_into(&p, &mut ap)?;
+                            let pap = dot(&p, &ap);
+                            if !(pap > 0.0) {
+                                break;
+                            }
+                            let alpha = rz / pap;
+                            for i in 0..n {
+                                x[i] += alpha * p[i];
+                                r[i] -= alpha * ap[i];
+                            }
+                            if dot(&r, &r).sqrt() <= MIXED_TOLERANCE * bnorm {
+                                converged = true;
+                                break;
+                            }
+                            precondition(&r, &mut z);
+                            let rz_next = dot(&r, &z);
+                            let beta = rz_next / rz;
+                            rz = rz_next;
+                            for i in 0..n {
+                                p[i] = z[i] + beta * p[i];
+                            }
+                        }
+                        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                            eprintln!(
+                                "mixed solve: {iterations} iterations, residual {:e}",
+                                dot(&r, &r).sqrt() / bnorm
+                            );
+                        }
+                        // Round-off can stall the last digits: accept a residual within
+                        // a thousand times the target; else (a matrix too ill-conditioned
+                        // for an f32 preconditioner) solve with an f64 factor, made once.
+                        if !converged && dot(&r, &r).sqrt() > 1e3 * MIXED_TOLERANCE * bnorm {
+                            let f64_values = fallback
+                                .get_or_init(|| numeric_f64(symbolic, a))
+                                .as_ref()
+                                .map_err(Clone::clone)?;
+                            x.copy_from_slice(&b);
+                            let req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+                            let mut buf64 = mem_buffer(req)?;
+                            LltRef::<'_, usize, f64>::new(symbolic, f64_values)
+                                .solve_in_place_with_conj(
+                                    Conj::No,
+                                    MatMut::from_column_major_slice_mut(&mut x, n, 1),
+                                    Par::Seq,
+                                    MemStack::new(&mut buf64),
+                                );
+                        }
+                    }
+                    for (i, v) in x.into_iter().enumerate() {
+                        rhs[(i, j)] = v;
+                    }
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -686,7 +913,7 @@ impl DirichletSolver {
             }
         }
         let sub = l.principal_submatrix(&free, &flocal);
-        let factor = Cholesky::factor(&sub)?;
+        let factor = Cholesky::factor_owned(sub)?;
         Ok(Self {
             n,
             constrained: constrained.to_vec(),
@@ -699,6 +926,12 @@ impl DirichletSolver {
     /// Dimension `n` of the full problem.
     pub fn n(&self) -> usize {
         self.n
+    }
+
+    /// Precision of the free block's factor (mixed-precision solves are already refined
+    /// to `f64` accuracy).
+    pub fn precision(&self) -> Precision {
+        self.factor.precision()
     }
 
     /// Constrained indices, in the order given to [`DirichletSolver::new`]
@@ -873,6 +1106,74 @@ mod tests {
             x[r] = (b[r] - s) / a[r][r];
         }
         x
+    }
+
+    #[test]
+    fn mixed_precision_solves_match_double_precision() {
+        // A badly scaled, ill-conditioned SPD matrix: a 60×60 grid Laplacian with random
+        // positive weights over four orders of magnitude, plus a tiny diagonal.
+        let mut e = grid_edges(60, 60);
+        for (k, x) in e.iter_mut().enumerate() {
+            x.2 = 10f64.powf(2.0 * hash_unit(k, 3));
+        }
+        let l = SymmetricMatrix::from_laplacian_edges(3600, &e).expect("laplacian");
+        let a = l.add_diagonal(&vec![1e-4; 3600]).expect("shift");
+        let double = Cholesky::factor_with(a.clone(), Precision::Double).expect("double");
+        let mixed = Cholesky::factor_with(a.clone(), Precision::Mixed).expect("mixed");
+        assert_eq!(mixed.precision(), Precision::Mixed);
+        let b: Vec<f64> = (0..3600).map(|i| hash_unit(i, 11)).collect();
+        let (x, y) = (
+            double.solve(&b).expect("solve"),
+            mixed.solve(&b).expect("solve"),
+        );
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = x
+            .iter()
+            .zip(&y)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            err <= 1e-9 * scale,
+            "mixed differs by {err:e} (scale {scale:e})"
+        );
+        // Several right-hand sides at once.
+        let mut two: Vec<f64> = b.iter().chain(b.iter()).map(|v| 2.0 * v).collect();
+        mixed.solve_many_in_place(&mut two, 2).expect("solve many");
+        assert!(
+            two[..3600]
+                .iter()
+                .zip(&y)
+                .all(|(a, b)| (a - 2.0 * b).abs() <= 1e-9 * scale)
+        );
+        // Singular input is still rejected.
+        assert!(Cholesky::factor_with(l.clone(), Precision::Mixed).is_err());
+        // Beyond f32: weights over ten orders of magnitude. Whether the f32 factor fails
+        // (f64 factor instead) or its solves stall (f64 fallback), the answers agree.
+        let mut e = grid_edges(40, 40);
+        for (k, x) in e.iter_mut().enumerate() {
+            x.2 = 10f64.powf(5.0 * hash_unit(k, 5));
+        }
+        let l = SymmetricMatrix::from_laplacian_edges(1600, &e).expect("laplacian");
+        let a = l.add_diagonal(&vec![1e-5; 1600]).expect("shift");
+        let b: Vec<f64> = (0..1600).map(|i| hash_unit(i, 13)).collect();
+        let x = Cholesky::factor_with(a.clone(), Precision::Double)
+            .and_then(|c| c.solve(&b))
+            .expect("double");
+        let y = Cholesky::factor_with(a.clone(), Precision::Mixed)
+            .and_then(|c| c.solve(&b))
+            .expect("mixed");
+        let r = a.mul_vec(&y).expect("residual");
+        let res = r
+            .iter()
+            .zip(&b)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
+        assert!(res < 1e-6, "residual {res:e}");
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = x
+            .iter()
+            .zip(&y)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(err <= 1e-6 * scale, "{err:e} vs {scale:e}");
     }
 
     #[test]
