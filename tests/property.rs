@@ -61,10 +61,6 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
         "chart: chartification failed: continuation from rhombus far-side corner vertex 1854: flow path: flow path blocked by barriers at Edge(HalfedgeId(2387), 0.5) after 46 steps",
     ),
     (
-        154,
-        "chart: chartification failed: chart 34 has 6 corners (102 faces, 96 boundary vertices): vertex 4207[c1,c1,f20*,f40*] vertex 3022[c1,c1,f74,f74] vertex 6445[c1,c1,f74,f74] vertex 6448[c1,c1,f74,f74] vertex 6513[c0,c0,f74*] vertex 2971[c0,c0,f40*,s84*]",
-    ),
-    (
         219,
         "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
     ),
@@ -444,12 +440,20 @@ fn seeds_with_octagon_maps_collapsing_at_flat_corners() {
     }
 }
 
+/// Seed 154: `chart 34 has 6 corners` — a flow path crossed one iso-contour three times
+/// (embedded contours run through input vertices snapped onto them, a little off the level,
+/// so a monotone path near the level could cross back and forth); fixed by letting a path
+/// meet each contour at most once (`trace::flow::CrossOnce`).
+#[test]
+fn seed_154_flow_path_crossing_a_contour_three_times() {
+    regression(154);
+}
+
 // Named regression tests for the failing seeds (owners: src/chart, src/trace).
 known_failure! {
     seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
     seed_96_continuation_blocked_at_start = 96, "src/chart: continuation flow path blocked after 0 steps";
     seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
     seed_129_continuation_blocked = 129, "src/chart: continuation flow path blocked by barriers";
-    seed_154_chart_with_6_corners = 154, "src/chart: chart with 6 corners";
     seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
 }

@@ -181,8 +181,10 @@ impl Builder {
             o.barrier_vertices.insert(s);
         }
         let n0 = self.mesh.input_vertex_count();
-        for ch in &self.curves.chains {
+        for (id, ch) in self.curves.chains.iter().enumerate() {
             if let CurveKind::Contour(_) = ch.kind {
+                // A path meets a contour at most once (one chart corner per crossing).
+                o.cross_once.insert_chain(id as u32, &ch.vertices, true);
                 let n = ch.vertices.len();
                 for i in 0..n {
                     o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);

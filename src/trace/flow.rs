@@ -50,7 +50,7 @@
 //! [`FlowOptions::max_steps`]. Only when every admissible strictly monotone continuation of
 //! every point on the way has been exhausted is [`TraceError::Blocked`] returned.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use crate::mesh::trimesh::{cross, dot, norm, scale, sub};
 use crate::mesh::{EditError, FaceId, HalfedgeId, SurfacePoint, TriMesh, VertexId};
@@ -355,6 +355,56 @@ impl StopSet for Stops {
     }
 }
 
+/// Curves a flow path may meet at most once, by id: after a path has touched one (reached a
+/// point on one of its edges or vertices, e.g. crossing an iso-contour), no later point of the
+/// path may lie on it. Embedded iso-contours run through input vertices snapped onto them,
+/// which are a little off the level, so a monotone path running near the level could
+/// otherwise cross one back and forth — each crossing a chart corner. Stop points are exempt.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct CrossOnce {
+    edges: HashMap<(VertexId, VertexId), u32>,
+    vertices: HashMap<VertexId, u32>,
+}
+
+impl CrossOnce {
+    /// No curves.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds the curve `id` given as a vertex chain (closed: the last vertex joins the first).
+    pub fn insert_chain(&mut self, id: u32, chain: &[VertexId], closed: bool) {
+        let n = chain.len();
+        let m = if closed { n } else { n.saturating_sub(1) };
+        for i in 0..m {
+            self.edges
+                .insert(edge_key(chain[i], chain[(i + 1) % n]), id);
+        }
+        for &v in chain {
+            self.vertices.entry(v).or_insert(id);
+        }
+    }
+
+    /// Whether no curve was added.
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+
+    /// The curve point `p` lies on, if any.
+    fn curve_of(&self, mesh: &TriMesh, p: SurfacePoint) -> Option<u32> {
+        if self.is_empty() {
+            return None;
+        }
+        match p {
+            SurfacePoint::Vertex(v) => self.vertices.get(&v).copied(),
+            SurfacePoint::Edge(h, _) => {
+                self.edges.get(&edge_key(mesh.from(h), mesh.to(h))).copied()
+            }
+            SurfacePoint::Face(..) => None,
+        }
+    }
+}
+
 /// Default of [`FlowOptions::max_steps`].
 pub const DEFAULT_MAX_STEPS: usize = 100_000;
 /// Default of [`FlowOptions::snap`].
@@ -374,6 +424,8 @@ pub struct FlowOptions {
     /// Edges the path may cross but not run along (e.g. iso-contours: a path crossing a
     /// contour must cross it once, not follow it).
     pub no_along: EdgeSet,
+    /// Curves a path may touch at most once (see [`CrossOnce`]).
+    pub cross_once: CrossOnce,
     /// Maximum number of moves (including moves undone by backtracking) before
     /// [`TraceError::TooManySteps`].
     pub max_steps: usize,
@@ -393,6 +445,7 @@ impl Default for FlowOptions {
             barrier_vertices: VertexSet::new(),
             barrier_edges: EdgeSet::new(),
             no_along: EdgeSet::new(),
+            cross_once: CrossOnce::new(),
             max_steps: DEFAULT_MAX_STEPS,
             snap: DEFAULT_FLOW_SNAP,
             offset: DEFAULT_OFFSET,
@@ -559,8 +612,10 @@ pub fn trace_flow(
     };
     let mut search = Search::default();
     let g0 = ctx.g_at(start);
+    let crossed0: Vec<u32> = opts.cross_once.curve_of(mesh, start).into_iter().collect();
     let mut cands = Vec::new();
     ctx.candidates(start, g0, FaceId::INVALID, &mut cands);
+    ctx.drop_crossed(&crossed0, &mut cands);
     if cands.is_empty()
         && let SurfacePoint::Vertex(v) = start
         && !ctx.has_higher_neighbor(v, g0)
@@ -575,6 +630,8 @@ pub fn trace_flow(
         point: start,
         g: g0,
         via: FaceId::INVALID,
+        sig: signature(&crossed0),
+        crossed: crossed0,
         cands,
         next: 0,
     }];
@@ -592,12 +649,20 @@ pub fn trace_flow(
         let Some(&c) = top.cands.get(top.next) else {
             // A dead end: everything reachable from here was tried.
             first_block.get_or_insert(top.point);
-            search.mark_dead(&ctx, top.point, top.g, top.via);
+            search.mark_dead(&ctx, top.point, top.g, top.via, top.sig);
             stack.pop();
             continue;
         };
         top.next += 1;
-        if search.is_dead(&ctx, c.target, c.g, c.via) {
+        let mut crossed = top.crossed.clone();
+        if let Some(id) = opts.cross_once.curve_of(mesh, c.target)
+            && !crossed.contains(&id)
+        {
+            crossed.push(id);
+            crossed.sort_unstable();
+        }
+        let sig = signature(&crossed);
+        if search.is_dead(&ctx, c.target, c.g, c.via, sig) {
             continue;
         }
         if moves >= opts.max_steps {
@@ -617,6 +682,7 @@ pub fn trace_flow(
         }
         let mut cands = Vec::new();
         ctx.candidates(c.target, c.g, c.via, &mut cands);
+        ctx.drop_crossed(&crossed, &mut cands);
         if cands.is_empty()
             && let SurfacePoint::Vertex(v) = c.target
             && !ctx.has_higher_neighbor(v, c.g)
@@ -631,6 +697,8 @@ pub fn trace_flow(
             point: c.target,
             g: c.g,
             via: c.via,
+            crossed,
+            sig,
             cands,
             next: 0,
         });
@@ -697,8 +765,19 @@ struct Node {
     point: SurfacePoint,
     g: f64,
     via: FaceId,
+    /// The [`CrossOnce`] curves touched so far (sorted) and their [`signature`].
+    crossed: Vec<u32>,
+    sig: u64,
     cands: Vec<Cand>,
     next: usize,
+}
+
+/// A hash of a sorted set of curve ids (0 for the empty set): dead marks are kept per set of
+/// curves already crossed, as those change what is reachable.
+fn signature(ids: &[u32]) -> u64 {
+    ids.iter().fold(0u64, |h, &id| {
+        (h ^ (u64::from(id) + 1)).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+    })
 }
 
 /// The order in which moves are tried: first those keeping at least `offset` (relative) away
@@ -723,42 +802,43 @@ fn sort_candidates(c: &mut [Cand]) {
 /// face a point was reached through is excluded, dead marks are kept per excluded face.
 #[derive(Default)]
 struct Search {
-    dead_vertices: HashSet<(VertexId, FaceId)>,
-    dead_edges: std::collections::HashMap<((VertexId, VertexId), FaceId), f64>,
-    dead_faces: std::collections::HashMap<FaceId, f64>,
+    dead_vertices: HashSet<(VertexId, FaceId, u64)>,
+    dead_edges: HashMap<((VertexId, VertexId), FaceId, u64), f64>,
+    dead_faces: HashMap<(FaceId, u64), f64>,
 }
 
 impl Search {
-    fn mark_dead(&mut self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId) {
+    fn mark_dead(&mut self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId, sig: u64) {
         match p {
             SurfacePoint::Vertex(v) => {
-                self.dead_vertices.insert((v, via));
+                self.dead_vertices.insert((v, via, sig));
             }
             SurfacePoint::Edge(h, _) => {
-                let k = (edge_key(ctx.mesh.from(h), ctx.mesh.to(h)), via);
+                let k = (edge_key(ctx.mesh.from(h), ctx.mesh.to(h)), via, sig);
                 let e = self.dead_edges.entry(k).or_insert(g);
                 *e = e.min(g);
             }
             SurfacePoint::Face(f, _) => {
-                let e = self.dead_faces.entry(f).or_insert(g);
+                let e = self.dead_faces.entry((f, sig)).or_insert(g);
                 *e = e.min(g);
             }
         }
     }
 
-    fn is_dead(&self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId) -> bool {
+    fn is_dead(&self, ctx: &Ctx<'_>, p: SurfacePoint, g: f64, via: FaceId, sig: u64) -> bool {
         let any = FaceId::INVALID;
         match p {
             SurfacePoint::Vertex(v) => {
-                self.dead_vertices.contains(&(v, via)) || self.dead_vertices.contains(&(v, any))
+                self.dead_vertices.contains(&(v, via, sig))
+                    || self.dead_vertices.contains(&(v, any, sig))
             }
             SurfacePoint::Edge(h, _) => {
                 let k = edge_key(ctx.mesh.from(h), ctx.mesh.to(h));
                 [via, any]
                     .iter()
-                    .any(|&x| self.dead_edges.get(&(k, x)).is_some_and(|&d| g >= d))
+                    .any(|&x| self.dead_edges.get(&(k, x, sig)).is_some_and(|&d| g >= d))
             }
-            SurfacePoint::Face(f, _) => self.dead_faces.get(&f).is_some_and(|&d| g >= d),
+            SurfacePoint::Face(f, _) => self.dead_faces.get(&(f, sig)).is_some_and(|&d| g >= d),
         }
     }
 }
@@ -919,6 +999,21 @@ impl Ctx<'_> {
             SurfacePoint::Edge(h, _) => na.contains_halfedge(self.mesh, h),
             SurfacePoint::Face(..) => false,
         }
+    }
+
+    /// Drops the moves onto a [`CrossOnce`] curve in `crossed` (the path met it already),
+    /// except onto stops.
+    fn drop_crossed(&self, crossed: &[u32], out: &mut Vec<Cand>) {
+        if crossed.is_empty() {
+            return;
+        }
+        out.retain(|c| {
+            self.opts
+                .cross_once
+                .curve_of(self.mesh, c.target)
+                .is_none_or(|id| !crossed.contains(&id))
+                || self.is_stop_point(c.target)
+        });
     }
 
     fn candidates(&self, cur: SurfacePoint, g_cur: f64, via: FaceId, out: &mut Vec<Cand>) {
@@ -1365,6 +1460,48 @@ mod tests {
             }
         }
         assert_ne!(p.points, free.points);
+    }
+
+    /// A path meets a cross-once curve at most once: here a "curve" holding two edges the
+    /// free path crosses, so the restricted path must avoid one of them.
+    #[test]
+    fn cross_once_curves_are_met_once() {
+        let m = sphere(3);
+        let f = height(&m);
+        let start = SurfacePoint::Face(FaceId(5), [0.2, 0.3, 0.5]);
+        let free = trace_flow(
+            &m,
+            &f,
+            start,
+            Direction::Ascend,
+            &NoStop,
+            &FlowOptions::default(),
+        )
+        .unwrap();
+        let crossed: Vec<HalfedgeId> = free
+            .points
+            .iter()
+            .filter_map(|q| match *q {
+                SurfacePoint::Edge(h, _) => Some(h),
+                _ => None,
+            })
+            .collect();
+        assert!(crossed.len() >= 4, "{:?}", free.points);
+        let (h1, h2) = (crossed[1], crossed[crossed.len() - 2]);
+        let mut opts = FlowOptions::default();
+        opts.cross_once
+            .insert_chain(7, &[m.from(h1), m.to(h1)], false);
+        opts.cross_once
+            .insert_chain(7, &[m.from(h2), m.to(h2)], false);
+        let p = trace_flow(&m, &f, start, Direction::Ascend, &NoStop, &opts).unwrap();
+        let meets = p
+            .points
+            .iter()
+            .filter(|q| opts.cross_once.curve_of(&m, **q) == Some(7))
+            .count();
+        assert!(meets <= 1, "{:?}", p.points);
+        let vals: Vec<f64> = p.points.iter().map(|q| q.interpolate(&m, &f)).collect();
+        assert!(vals.windows(2).all(|w| w[1] > w[0]));
     }
 
     #[test]
