@@ -49,16 +49,8 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
         "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
     ),
     (
-        96,
-        "chart: chartification failed: continuation from rhombus far-side corner vertex 11097: flow path: flow path blocked by barriers at Vertex(VertexId(11097)) after 0 steps",
-    ),
-    (
         126,
         "chart: chartification failed: cap of vertex vertex 482 has an odd number of corners and its flow reaches no other odd cap",
-    ),
-    (
-        129,
-        "chart: chartification failed: continuation from rhombus far-side corner vertex 1854: flow path: flow path blocked by barriers at Edge(HalfedgeId(2387), 0.5) after 46 steps",
     ),
     (
         219,
@@ -449,11 +441,22 @@ fn seed_154_flow_path_crossing_a_contour_three_times() {
     regression(154);
 }
 
+/// Seeds 96 and 129: `continuation from rhombus far-side corner …: flow path blocked by
+/// barriers` — a rhombus side ended on its contour where the contour runs through input
+/// vertices snapped onto it (a little off the level, barriers), leaving its continuation no
+/// monotone way on (at once, or into a pocket); fixed by retrying the rhombus with its sides
+/// cut from paths traced on to the caps, and with other sizes, when a dry run of a corner's
+/// continuation is blocked. Seed 96 then also needed contours crossed at most once.
+#[test]
+fn seeds_96_129_rhombus_sides_ending_where_continuations_are_blocked() {
+    for seed in [96, 129] {
+        regression(seed);
+    }
+}
+
 // Named regression tests for the failing seeds (owners: src/chart, src/trace).
 known_failure! {
     seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
-    seed_96_continuation_blocked_at_start = 96, "src/chart: continuation flow path blocked after 0 steps";
     seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
-    seed_129_continuation_blocked = 129, "src/chart: continuation flow path blocked by barriers";
     seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
 }

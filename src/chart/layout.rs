@@ -7,6 +7,9 @@
 //!    side of `s` with a single contour `C1` meet it at `p1`, `p2`; stepping `r = d · mean edge
 //!    length` along `C1` either way gives `a, b` and `a', b'`, and the flow paths from these
 //!    four points into the saddle region end on the other contours at four more corners.
+//!    When a dry run of some corner's continuation (step 3) is blocked, the rhombus is
+//!    rebuilt with its sides cut from paths traced on to the caps (so each side ends where it
+//!    can go on) and with other sizes.
 //! 3. **T-junction removal** (§4.4): every rhombus corner is continued along the flow, away
 //!    from its saddle, until it reaches the contour of a cap. Caps that receive no path get
 //!    four (traced to the caps they flow to), caps with two get two more, and caps with an odd
@@ -250,16 +253,58 @@ impl Builder {
                 "flow path from vertex {start} reached critical vertex {v} instead of its target"
             )));
         }
-        let chain = crate::trace::embed::embed_polyline(&mut self.mesh, &path.points, &self.embed)?;
+        self.embed_path(start, &path.points, kind)
+    }
+
+    /// Embeds traced points (starting at vertex `start`) as a curve; returns its chain.
+    fn embed_path(
+        &mut self,
+        start: VertexId,
+        points: &[SurfacePoint],
+        kind: CurveKind,
+    ) -> Result<Vec<VertexId>, LayoutError> {
+        let chain = crate::trace::embed::embed_polyline(&mut self.mesh, points, &self.embed)?;
         self.curves.sync(&self.mesh);
         if chain.len() < 2 {
             return Err(fail(format!(
-                "flow path from vertex {start} is empty (traced {:?}, end {:?})",
-                path.points, path.end
+                "flow path from vertex {start} is empty (traced {points:?})"
             )));
         }
         self.curves.add(chain.clone(), false, kind);
         Ok(chain)
+    }
+
+    /// The rhombus side from corner `x` as the part, up to its first point on an `others`
+    /// contour, of a path traced on through that contour to a cap contour (`caps`): so the
+    /// side ends where its continuation can go on. `None` when no such path is found.
+    fn side_through(
+        &self,
+        x: VertexId,
+        into: Direction,
+        others: &[usize],
+        caps: &[usize],
+    ) -> Option<Vec<SurfacePoint>> {
+        let stops = self.contour_stops(caps);
+        let o = self.barriers_from(x, &[x]);
+        let path = trace_flow(
+            &self.mesh,
+            self.f(),
+            SurfacePoint::Vertex(x),
+            into,
+            &stops,
+            &o,
+        )
+        .ok()?;
+        if !matches!(path.end, FlowEnd::Stop(_)) {
+            return None;
+        }
+        let on_other = self.contour_stops(others);
+        let i = path.points.iter().skip(1).position(|&p| match p {
+            SurfacePoint::Vertex(v) => on_other.vertices.contains(v),
+            SurfacePoint::Edge(h, _) => on_other.edges.contains_halfedge(&self.mesh, h),
+            SurfacePoint::Face(..) => false,
+        })?;
+        Some(path.points[..i + 2].to_vec())
     }
 
     /// Cumulative arc length around a closed chain.
@@ -450,6 +495,21 @@ pub fn build_layout(
     };
     let _ = &coarse.node_region;
 
+    let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
+        .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
+        .collect();
+    let cap_contour: BTreeMap<usize, usize> = cap_nodes
+        .iter()
+        .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
+        .collect();
+    if let Some(&n) = cap_nodes.iter().find(|n| !cap_contour.contains_key(n)) {
+        return Err(fail(format!(
+            "extremum at vertex {} has no contour around it",
+            reeb.nodes[n].vertex
+        )));
+    }
+    let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
+
     // ---- Rhombus charts ----
     // Rhombus corners and the direction to continue each away from its saddle.
     let mut continuations: Vec<(VertexId, Direction, usize)> = Vec::new();
@@ -576,32 +636,58 @@ pub fn build_layout(
                 "both separatrices of saddle {s} meet one point"
             )));
         }
-        let r = (opts.d * mean_edge).min(0.3 * gap);
-        // Corner points in cyclic order a, (p1), b, a', (p2), b'.
-        let targets = [p1 - r, p1 + r, p2 - r, p2 + r];
-        let mut corners = Vec::with_capacity(4);
-        for t in targets {
-            corners.push(b.point_on_contour(c1, t)?);
-        }
-        let uniq: HashSet<u32> = corners.iter().map(|v| v.0).collect();
-        if uniq.len() != 4 {
-            return Err(fail(format!(
-                "rhombus of saddle {s}: contour too short for four corners"
-            )));
-        }
-        // Four sides into the saddle region, ending on the other contours.
+        // The rhombus, retried with other sizes when a continuation from one of its eight
+        // corners would be blocked at once (e.g. a far-side corner landing where the contour
+        // runs through snapped input vertices, leaving no monotone way across it); if every
+        // size is blocked, the first one is kept and the continuation stage reports it.
         let into = to_single.reverse();
-        let mut ends = Vec::with_capacity(4);
-        for &x in &corners {
-            // Recomputed for every side: the previous side split a contour edge.
-            let stops = b.contour_stops(&others);
-            let o = b.barriers_from(x, &[x]);
-            let chain = b
-                .flow(x, into, &stops, &o, CurveKind::Flow)
-                .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
-            let q = *chain.last().unwrap_or(&x);
-            ends.push(q);
+        let snapshot = b.clone();
+        let mut first: Option<(Builder, [VertexId; 4], [VertexId; 4])> = None;
+        let mut first_err: Option<LayoutError> = None;
+        let mut chosen: Option<([VertexId; 4], [VertexId; 4])> = None;
+        for (attempt, &(scale, through)) in RHOMBUS_ATTEMPTS.iter().enumerate() {
+            if attempt > 0 {
+                b = snapshot.clone();
+            }
+            let r = (scale * opts.d * mean_edge).min(0.3 * gap);
+            let caps = through.then_some(&all_cap_contours[..]);
+            let site = RhombusSite {
+                saddle: s,
+                c1,
+                others: &others,
+                ends: [p1, p2],
+                into,
+            };
+            match rhombus(&mut b, &site, r, caps) {
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+                Ok((corners, ends)) => {
+                    let clear = corners
+                        .iter()
+                        .all(|&x| !continuation_blocked(&b, x, to_single, &all_cap_contours))
+                        && ends
+                            .iter()
+                            .all(|&q| !continuation_blocked(&b, q, into, &all_cap_contours));
+                    if clear {
+                        chosen = Some((corners, ends));
+                        break;
+                    }
+                    if first.is_none() {
+                        first = Some((b.clone(), corners, ends));
+                    }
+                }
+            }
         }
+        let (corners, ends) = match (chosen, first, first_err) {
+            (Some(x), _, _) => x,
+            (None, Some((kept, corners, ends)), _) => {
+                b = kept;
+                (corners, ends)
+            }
+            (None, None, Some(e)) => return Err(e),
+            (None, None, None) => return Err(fail(format!("rhombus of saddle {s}: no size"))),
+        };
         for &x in &corners {
             continuations.push((x, to_single, 0));
         }
@@ -613,20 +699,6 @@ pub fn build_layout(
     let t1 = std::time::Instant::now();
 
     // ---- T-junction removal: continue every rhombus corner to a cap ----
-    let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
-        .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
-        .collect();
-    let cap_contour: BTreeMap<usize, usize> = cap_nodes
-        .iter()
-        .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
-        .collect();
-    if let Some(&n) = cap_nodes.iter().find(|n| !cap_contour.contains_key(n)) {
-        return Err(fail(format!(
-            "extremum at vertex {} has no contour around it",
-            reeb.nodes[n].vertex
-        )));
-    }
-    let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
     // Points on each cap contour.
     let mut cap_points: BTreeMap<usize, Vec<VertexId>> = BTreeMap::new();
     let record_end = |b: &Builder, v: VertexId, cap_points: &mut BTreeMap<usize, Vec<VertexId>>| {
@@ -950,6 +1022,91 @@ pub fn build_layout(
         t_removal_seconds,
     )?;
     Ok(layout)
+}
+
+/// Rhombus attempts: the size factor of `d · mean edge` (the first is the paper's) and
+/// whether the sides are cut from paths traced on to the caps.
+const RHOMBUS_ATTEMPTS: [(f64, bool); 6] = [
+    (1.0, false),
+    (1.0, true),
+    (0.7, false),
+    (0.7, true),
+    (0.5, true),
+    (1.4, true),
+];
+
+/// Where a saddle's rhombus goes.
+#[derive(Clone, Copy)]
+struct RhombusSite<'a> {
+    saddle: VertexId,
+    /// The single contour.
+    c1: usize,
+    /// The contours on the other side.
+    others: &'a [usize],
+    /// Arc-length positions of the separatrix ends on `c1`.
+    ends: [f64; 2],
+    /// From `c1` into the saddle region.
+    into: Direction,
+}
+
+/// Builds the rhombus of saddle `s` with corners at arc length `p ± r` on its single contour
+/// `c1` for both separatrix ends `p`, and its four sides into the saddle region, ending on the
+/// `others` contours (with `through = Some(caps)`, each side is cut from a path traced on to
+/// a cap contour where one is found, see [`Builder::side_through`]). Returns the corners and
+/// the sides' ends.
+fn rhombus(
+    b: &mut Builder,
+    site: &RhombusSite<'_>,
+    r: f64,
+    through: Option<&[usize]>,
+) -> Result<([VertexId; 4], [VertexId; 4]), LayoutError> {
+    let RhombusSite {
+        saddle: s,
+        c1,
+        others,
+        ends: [p1, p2],
+        into,
+    } = *site;
+    // Corner points in cyclic order a, (p1), b, a', (p2), b'.
+    let targets = [p1 - r, p1 + r, p2 - r, p2 + r];
+    let mut corners = [VertexId::INVALID; 4];
+    for (k, t) in targets.into_iter().enumerate() {
+        corners[k] = b.point_on_contour(c1, t)?;
+    }
+    let uniq: HashSet<u32> = corners.iter().map(|v| v.0).collect();
+    if uniq.len() != 4 {
+        return Err(fail(format!(
+            "rhombus of saddle {s}: contour too short for four corners"
+        )));
+    }
+    // Four sides into the saddle region, ending on the other contours.
+    let mut ends = [VertexId::INVALID; 4];
+    for (k, &x) in corners.iter().enumerate() {
+        let side = through.and_then(|caps| b.side_through(x, into, others, caps));
+        let chain = match side {
+            Some(points) => b.embed_path(x, &points, CurveKind::Flow),
+            None => {
+                // Recomputed for every side: the previous side split a contour edge.
+                let stops = b.contour_stops(others);
+                let o = b.barriers_from(x, &[x]);
+                b.flow(x, into, &stops, &o, CurveKind::Flow)
+            }
+        }
+        .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
+        ends[k] = *chain.last().unwrap_or(&x);
+    }
+    Ok((corners, ends))
+}
+
+/// Whether the continuation of a rhombus corner `x` (in direction `dir`, to a cap contour)
+/// would fail with the curves embedded so far (a dry run; corners on a cap contour need none).
+fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]) -> bool {
+    if caps.iter().any(|&c| b.contour_vertices(c).contains(&x)) {
+        return false;
+    }
+    let stops = b.contour_stops(caps);
+    let o = b.barriers_from(x, &[x]);
+    trace_flow(&b.mesh, b.f(), SurfacePoint::Vertex(x), dir, &stops, &o).is_err()
 }
 
 /// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at
