@@ -49,10 +49,6 @@ pub const KNOWN_FAILURES: &[(u64, &str)] = &[
         "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
     ),
     (
-        126,
-        "chart: chartification failed: cap of vertex vertex 482 has an odd number of corners and its flow reaches no other odd cap",
-    ),
-    (
         219,
         "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
     ),
@@ -454,9 +450,17 @@ fn seeds_96_129_rhombus_sides_ending_where_continuations_are_blocked() {
     }
 }
 
+/// Seed 126: `cap of vertex 482 has an odd number of corners and its flow reaches no other odd
+/// cap` — two odd maxima whose flow reaches only the minimum, whose contour reaches them only
+/// from places away from the middles of its 8 largest gaps; fixed by a second, denser round
+/// of dry runs (three points of every gap) when the first joins no two odd caps.
+#[test]
+fn seed_126_odd_caps_joined_through_a_cap_reaching_them_from_few_places() {
+    regression(126);
+}
+
 // Named regression tests for the failing seeds (owners: src/chart, src/trace).
 known_failure! {
     seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
-    seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
     seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
 }

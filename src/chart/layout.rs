@@ -13,7 +13,8 @@
 //! 3. **T-junction removal** (§4.4): every rhombus corner is continued along the flow, away
 //!    from its saddle, until it reaches the contour of a cap. Caps that receive no path get
 //!    four (traced to the caps they flow to), caps with two get two more, and caps with an odd
-//!    count are paired through extra paths. Flow paths never cross or touch each other: each
+//!    count are paired through extra paths (routed over the caps that dry runs from their
+//!    contours reach). Flow paths never cross or touch each other: each
 //!    is traced with all earlier ones as barriers.
 //! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
 //!    corner.
@@ -775,10 +776,12 @@ pub fn build_layout(
         })
     };
     // Candidate new points on a cap's contour (middles of the largest gaps between its points,
-    // largest first, at most 8) with the cap a dry-run flow path from each reaches.
+    // largest first, at most 8; `dense`: the middle and both quarter points of every gap, at
+    // most 96) with the cap a dry-run flow path from each reaches.
     let candidates = |b: &Builder,
                       node: usize,
-                      cap_points: &BTreeMap<usize, Vec<VertexId>>|
+                      cap_points: &BTreeMap<usize, Vec<VertexId>>,
+                      dense: bool|
      -> Vec<(f64, Option<usize>)> {
         let c = cap_contour[&node];
         let vs = b.contour_vertices(c).to_vec();
@@ -811,9 +814,17 @@ pub fn build_layout(
         let f = b.f();
         let stops = b.contour_stops(&all_cap_contours);
         let o = b.barriers(&[]);
-        gaps.iter()
-            .take(8)
-            .map(|&(_, tc)| {
+        let spots: Vec<f64> = if dense {
+            gaps.iter()
+                .flat_map(|&(g, mid)| [mid, mid - g / 4.0, mid + g / 4.0])
+                .take(96)
+                .collect()
+        } else {
+            gaps.iter().take(8).map(|x| x.1).collect()
+        };
+        spots
+            .into_iter()
+            .map(|tc| {
                 let dest = b.contour_point(c, tc).and_then(|p| {
                     trace_flow(&b.mesh, f, p, dir_out(node), &stops, &o)
                         .ok()
@@ -832,11 +843,12 @@ pub fn build_layout(
                       node: usize,
                       count: usize,
                       prefer: &dyn Fn(usize) -> bool,
-                      cap_points: &mut BTreeMap<usize, Vec<VertexId>>|
+                      cap_points: &mut BTreeMap<usize, Vec<VertexId>>,
+                      dense: bool|
      -> Result<(), LayoutError> {
         let c = cap_contour[&node];
         for _ in 0..count {
-            let cands = candidates(b, node, cap_points);
+            let cands = candidates(b, node, cap_points, dense);
             let t = cands
                 .iter()
                 .find(|(_, d)| d.is_some_and(prefer))
@@ -875,9 +887,9 @@ pub fn build_layout(
         let k = cap_points.get(&node).map_or(0, |p| p.len());
         if k == 0 {
             // Four evenly spread: add one, then three in the largest gaps.
-            add_points(&mut b, node, 4, &|_| true, &mut cap_points)?;
+            add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
         } else if k == 2 {
-            add_points(&mut b, node, 2, &|_| true, &mut cap_points)?;
+            add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
         }
     }
     // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
@@ -892,55 +904,65 @@ pub fn build_layout(
             .filter(|&n| count(n, &cap_points) % 2 == 1)
             .collect();
         let Some(&first) = odd.first() else { break };
-        let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
-            .iter()
-            .map(|&n| {
-                let mut d: Vec<usize> = candidates(&b, n, &cap_points)
-                    .into_iter()
-                    .filter_map(|x| x.1)
-                    .collect();
-                d.sort_unstable();
-                d.dedup();
-                (n, d)
-            })
-            .collect();
-        // BFS from `start` to the nearest other odd cap: (target, BFS parents).
-        let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
-            let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
-            let mut queue = std::collections::VecDeque::from([start]);
-            while let Some(n) = queue.pop_front() {
-                if n != start && count(n, &cap_points) % 2 == 1 {
-                    return Some((n, prev));
-                }
-                for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
-                    if m != start && !prev.contains_key(&m) {
-                        prev.insert(m, n);
-                        queue.push_back(m);
+        // Reach by dry runs from the largest gaps first; only if that joins no two odd caps,
+        // from three points of every gap (a cap's contour may reach some caps only from a
+        // few places).
+        let mut route = None;
+        for dense in [false, true] {
+            let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
+                .iter()
+                .map(|&n| {
+                    let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
+                        .into_iter()
+                        .filter_map(|x| x.1)
+                        .collect();
+                    d.sort_unstable();
+                    d.dedup();
+                    (n, d)
+                })
+                .collect();
+            // BFS from `start` to the nearest other odd cap: (target, BFS parents).
+            let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
+                let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
+                let mut queue = std::collections::VecDeque::from([start]);
+                while let Some(n) = queue.pop_front() {
+                    if n != start && count(n, &cap_points) % 2 == 1 {
+                        return Some((n, prev));
+                    }
+                    for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
+                        if m != start && !prev.contains_key(&m) {
+                            prev.insert(m, n);
+                            queue.push_back(m);
+                        }
                     }
                 }
+                None
+            };
+            // Reach is directed (minima flow to maxima and back along different paths): start
+            // from the first odd cap that reaches another one.
+            if let Some((start, (target, prev))) = odd
+                .iter()
+                .find_map(|&start| search(start).map(|r| (start, r)))
+            {
+                // First hop on the way from start to target.
+                let mut hop = target;
+                while prev.get(&hop) != Some(&start) {
+                    match prev.get(&hop) {
+                        Some(&p) => hop = p,
+                        None => break,
+                    }
+                }
+                route = Some((start, hop, dense));
+                break;
             }
-            None
-        };
-        // Reach is directed (minima flow to maxima and back along different paths): start from
-        // the first odd cap that reaches another one.
-        let Some((start, (target, prev))) = odd
-            .iter()
-            .find_map(|&start| search(start).map(|r| (start, r)))
-        else {
+        }
+        let Some((start, hop, dense)) = route else {
             return Err(fail(format!(
                 "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
                 reeb.nodes[first].vertex
             )));
         };
-        // First hop on the way from start to target.
-        let mut hop = target;
-        while prev.get(&hop) != Some(&start) {
-            match prev.get(&hop) {
-                Some(&p) => hop = p,
-                None => break,
-            }
-        }
-        add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points)?;
+        add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense)?;
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
