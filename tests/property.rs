@@ -43,16 +43,7 @@ const SHARDS: u64 = 4;
 /// point", 1 "contour too short for four corners", 1 "cap ... has 2 boundary corners".
 /// Seeds 1000–1999: 71 such chart/quad errors and 2 field-solver failures (biharmonic, fixed:
 /// see `seed_1356_biharmonic_ill_conditioned_solves`).
-pub const KNOWN_FAILURES: &[(u64, &str)] = &[
-    (
-        56,
-        "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
-    ),
-    (
-        219,
-        "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
-    ),
-];
+pub const KNOWN_FAILURES: &[(u64, &str)] = &[];
 
 /// With `TOPCHART_ALLOW_LAYOUT_ERRORS=1`, clear errors of the chart and quad stages (not
 /// checker violations, not panics) are counted but do not fail the run — for long local runs
@@ -393,6 +384,7 @@ fn regression(seed: u64) {
     }
 }
 
+#[allow(unused_macros)]
 macro_rules! known_failure {
     ($($name:ident = $seed:literal, $why:literal;)*) => {$(
         #[test]
@@ -459,8 +451,18 @@ fn seed_126_odd_caps_joined_through_a_cap_reaching_them_from_few_places() {
     regression(126);
 }
 
-// Named regression tests for the failing seeds (owners: src/chart, src/trace).
-known_failure! {
-    seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
-    seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
+/// Seeds 56 and 219: `embedding made a near-degenerate triangle (…, area ~9e-15 of the squared
+/// bounding-box diagonal)` — continuation paths nested ever closer inside one needle-shaped
+/// input face (each new path taking the middle of the gap left between two earlier ones),
+/// until a split made a triangle below the layout's area limit; fixed by treating a
+/// continuation whose embedding makes such a triangle like a blocked one: it is moved to the
+/// front and all continuations are retraced.
+#[test]
+fn seeds_56_219_continuations_nested_into_needle_faces() {
+    for seed in [56, 219] {
+        regression(seed);
+    }
 }
+
+// Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
+// `known_failure! { seed_N_what = N, "owner: error"; }`.

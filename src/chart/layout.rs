@@ -137,6 +137,8 @@ struct Builder {
     contours: Vec<Contour>,
     saddles: Vec<VertexId>,
     embed: EmbedOptions,
+    /// The squared bounding-box diagonal (splits never change the bounding box).
+    diag2: f64,
 }
 
 fn fail(s: impl Into<String>) -> LayoutError {
@@ -144,6 +146,18 @@ fn fail(s: impl Into<String>) -> LayoutError {
 }
 
 impl Builder {
+    /// A face at a vertex of `chain` with area at most [`MIN_AREA`] of the squared
+    /// bounding-box diagonal (embedding a chain makes new faces only at its vertices).
+    fn sliver_at(&self, chain: &[VertexId]) -> Option<FaceId> {
+        let min = MIN_AREA * self.diag2;
+        chain.iter().find_map(|&v| {
+            self.mesh
+                .outgoing(v)
+                .map(|h| self.mesh.face(h))
+                .find(|&f| !(self.mesh.face_area(f) > min))
+        })
+    }
+
     fn f(&self) -> &[f64] {
         self.mesh.attribute(F).unwrap_or(&[])
     }
@@ -460,6 +474,8 @@ pub fn build_layout(
         .filter(|n| n.kind == CriticalKind::Saddle)
         .map(|n| n.vertex)
         .collect();
+    let (lo, hi) = m.bounding_box();
+    let diag2 = (0..3).map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k])).sum();
     let mut b = Builder {
         mesh: m,
         curves,
@@ -467,6 +483,7 @@ pub fn build_layout(
         contours,
         saddles,
         embed: EmbedOptions::default(),
+        diag2,
     };
     let mean_edge = mesh.mean_edge_length();
 
@@ -725,7 +742,21 @@ pub fn build_layout(
             }
             let stops = b.contour_stops(&all_cap_contours);
             let o = b.barriers_from(x, &[x]);
-            let chain = match b.flow(x, dir, &stops, &o, CurveKind::Flow) {
+            let traced = b
+                .flow(x, dir, &stops, &o, CurveKind::Flow)
+                .and_then(|chain| {
+                    // Faces only get smaller: a sliver now fails the layout later anyway, so it
+                    // counts as blocked (this path is moved to the front and all are retraced).
+                    match b.sliver_at(&chain) {
+                        Some(f) => Err(fail(format!(
+                            "embedding made a near-degenerate triangle ({f}, area {:.3e} of the \
+                         squared bounding-box diagonal)",
+                            b.mesh.face_area(f) / b.diag2
+                        ))),
+                        None => Ok(chain),
+                    }
+                });
+            let chain = match traced {
                 Ok(chain) => chain,
                 Err(e) => {
                     failed = Some((
