@@ -914,86 +914,96 @@ pub fn build_layout(
         }
         Ok(())
     };
-    for &node in &cap_nodes {
-        let k = cap_points.get(&node).map_or(0, |p| p.len());
-        if k == 0 {
-            // Four evenly spread: add one, then three in the largest gaps.
-            add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
-        } else if k == 2 {
-            add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
-        }
-    }
-    // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
-    // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
-    // start and flips that of its end.
-    for _ in 0..4 * cap_nodes.len() + 4 {
-        let count =
-            |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
-        let odd: Vec<usize> = cap_nodes
-            .iter()
-            .copied()
-            .filter(|&n| count(n, &cap_points) % 2 == 1)
-            .collect();
-        let Some(&first) = odd.first() else { break };
-        // Reach by dry runs from the largest gaps first; only if that joins no two odd caps,
-        // from three points of every gap (a cap's contour may reach some caps only from a
-        // few places).
-        let mut route = None;
-        for dense in [false, true] {
-            let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
-                .iter()
-                .map(|&n| {
-                    let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
-                        .into_iter()
-                        .filter_map(|x| x.1)
-                        .collect();
-                    d.sort_unstable();
-                    d.dedup();
-                    (n, d)
-                })
-                .collect();
-            // BFS from `start` to the nearest other odd cap: (target, BFS parents).
-            let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
-                let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
-                let mut queue = std::collections::VecDeque::from([start]);
-                while let Some(n) = queue.pop_front() {
-                    if n != start && count(n, &cap_points) % 2 == 1 {
-                        return Some((n, prev));
-                    }
-                    for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
-                        if m != start && !prev.contains_key(&m) {
-                            prev.insert(m, n);
-                            queue.push_back(m);
-                        }
-                    }
-                }
-                None
-            };
-            // Reach is directed (minima flow to maxima and back along different paths): start
-            // from the first odd cap that reaches another one.
-            if let Some((start, (target, prev))) = odd
-                .iter()
-                .find_map(|&start| search(start).map(|r| (start, r)))
-            {
-                // First hop on the way from start to target.
-                let mut hop = target;
-                while prev.get(&hop) != Some(&start) {
-                    match prev.get(&hop) {
-                        Some(&p) => hop = p,
-                        None => break,
-                    }
-                }
-                route = Some((start, hop, dense));
-                break;
+    // Rounds: pairing odd caps can leave a cap with 2 points (it had 1), and the two paths it
+    // then gets change the parity of the caps they reach.
+    for _round in 0..4 {
+        for &node in &cap_nodes {
+            let k = cap_points.get(&node).map_or(0, |p| p.len());
+            if k == 0 {
+                // Four evenly spread: add one, then three in the largest gaps.
+                add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
+            } else if k == 2 {
+                add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
             }
         }
-        let Some((start, hop, dense)) = route else {
-            return Err(fail(format!(
-                "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
-                reeb.nodes[first].vertex
-            )));
-        };
-        add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense)?;
+        // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
+        // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
+        // start and flips that of its end.
+        for _ in 0..4 * cap_nodes.len() + 4 {
+            let count =
+                |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
+            let odd: Vec<usize> = cap_nodes
+                .iter()
+                .copied()
+                .filter(|&n| count(n, &cap_points) % 2 == 1)
+                .collect();
+            let Some(&first) = odd.first() else { break };
+            // Reach by dry runs from the largest gaps first; only if that joins no two odd caps,
+            // from three points of every gap (a cap's contour may reach some caps only from a
+            // few places).
+            let mut route = None;
+            for dense in [false, true] {
+                let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
+                    .iter()
+                    .map(|&n| {
+                        let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
+                            .into_iter()
+                            .filter_map(|x| x.1)
+                            .collect();
+                        d.sort_unstable();
+                        d.dedup();
+                        (n, d)
+                    })
+                    .collect();
+                // BFS from `start` to the nearest other odd cap: (target, BFS parents).
+                let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
+                    let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
+                    let mut queue = std::collections::VecDeque::from([start]);
+                    while let Some(n) = queue.pop_front() {
+                        if n != start && count(n, &cap_points) % 2 == 1 {
+                            return Some((n, prev));
+                        }
+                        for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
+                            if m != start && !prev.contains_key(&m) {
+                                prev.insert(m, n);
+                                queue.push_back(m);
+                            }
+                        }
+                    }
+                    None
+                };
+                // Reach is directed (minima flow to maxima and back along different paths): start
+                // from the first odd cap that reaches another one.
+                if let Some((start, (target, prev))) = odd
+                    .iter()
+                    .find_map(|&start| search(start).map(|r| (start, r)))
+                {
+                    // First hop on the way from start to target.
+                    let mut hop = target;
+                    while prev.get(&hop) != Some(&start) {
+                        match prev.get(&hop) {
+                            Some(&p) => hop = p,
+                            None => break,
+                        }
+                    }
+                    route = Some((start, hop, dense));
+                    break;
+                }
+            }
+            let Some((start, hop, dense)) = route else {
+                return Err(fail(format!(
+                    "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
+                    reeb.nodes[first].vertex
+                )));
+            };
+            add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense)?;
+        }
+        let short = cap_nodes
+            .iter()
+            .any(|n| cap_points.get(n).is_none_or(|p| p.len() == 2));
+        if !short {
+            break;
+        }
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
