@@ -464,5 +464,13 @@ fn seeds_56_219_continuations_nested_into_needle_faces() {
     }
 }
 
+/// Seed 1067 (wider hunt): `embedding made a near-degenerate triangle` made by an extra path
+/// from a cap; fixed by trying the next start point on the cap's contour when an extra path
+/// is blocked or makes such a triangle.
+#[test]
+fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
+    regression(1067);
+}
+
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.

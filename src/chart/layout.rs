@@ -41,6 +41,9 @@ use super::regions::Regions;
 /// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
 pub const MIN_AREA: f64 = 1e-14;
 
+/// How many start points an extra path from a cap is tried from.
+const EXTRA_PATH_TRIES: usize = 4;
+
 /// How often the continuation paths are retraced with a blocked one moved to the front.
 const MAX_REORDERS: usize = 8;
 
@@ -868,6 +871,42 @@ pub fn build_layout(
             })
             .collect()
     };
+    // One extra path from arc length `t` on the cap's contour out to another cap: its start,
+    // the cap it reaches and its end.
+    let extra_path = |b: &mut Builder,
+                      node: usize,
+                      t: f64|
+     -> Result<(VertexId, usize, VertexId), LayoutError> {
+        let c = cap_contour[&node];
+        let x = b.point_on_contour(c, t)?;
+        let others: Vec<usize> = all_cap_contours
+            .iter()
+            .copied()
+            .filter(|&k| k != c)
+            .collect();
+        let stops = b.contour_stops(&others);
+        let o = b.barriers_from(x, &[x]);
+        let chain = b
+            .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
+            .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
+        if let Some(f) = b.sliver_at(&chain) {
+            return Err(fail(format!(
+                "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
+                 bounding-box diagonal)",
+                b.mesh.face_area(f) / b.diag2
+            )));
+        }
+        let end = *chain.last().unwrap_or(&x);
+        cap_contour
+            .iter()
+            .find(|&(&n2, &c2)| n2 != node && b.contour_vertices(c2).contains(&end))
+            .map(|(&n2, _)| (x, n2, end))
+            .ok_or_else(|| {
+                fail(format!(
+                    "extra flow path from cap vertex {x} ended at {end}, not on another cap"
+                ))
+            })
+    };
     // Adds `count` points on the cap's contour and traces them out to other caps; the first
     // candidate whose dry-run path reaches a cap accepted by `prefer` is taken.
     let add_points = |b: &mut Builder,
@@ -877,40 +916,44 @@ pub fn build_layout(
                       cap_points: &mut BTreeMap<usize, Vec<VertexId>>,
                       dense: bool|
      -> Result<(), LayoutError> {
-        let c = cap_contour[&node];
         for _ in 0..count {
             let cands = candidates(b, node, cap_points, dense);
-            let t = cands
+            // Preferred destinations first; the next candidate is tried when a path is blocked
+            // or its embedding makes a near-degenerate triangle.
+            let mut order: Vec<f64> = cands
                 .iter()
-                .find(|(_, d)| d.is_some_and(prefer))
-                .or(cands.first())
-                .map_or(0.0, |x| x.0);
-            let x = b.point_on_contour(c, t)?;
-            cap_points.entry(node).or_default().push(x);
-            let others: Vec<usize> = all_cap_contours
-                .iter()
-                .copied()
-                .filter(|&k| k != c)
+                .filter(|(_, d)| d.is_some_and(prefer))
+                .chain(cands.iter().filter(|(_, d)| !d.is_some_and(prefer)))
+                .map(|x| x.0)
+                .take(EXTRA_PATH_TRIES)
                 .collect();
-            let stops = b.contour_stops(&others);
-            let o = b.barriers_from(x, &[x]);
-            let chain = b
-                .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
-                .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
-            let end = *chain.last().unwrap_or(&x);
-            let mut found = false;
-            for (&n2, &c2) in &cap_contour {
-                if n2 != node && b.contour_vertices(c2).contains(&end) {
-                    cap_points.entry(n2).or_default().push(end);
-                    found = true;
-                    break;
+            if order.is_empty() {
+                order.push(0.0);
+            }
+            let snapshot = (order.len() > 1).then(|| b.clone());
+            let mut first_err = None;
+            let mut done = None;
+            for (i, &t) in order.iter().enumerate() {
+                if i > 0
+                    && let Some(snap) = &snapshot
+                {
+                    *b = snap.clone();
+                }
+                match extra_path(b, node, t) {
+                    Ok(r) => {
+                        done = Some(r);
+                        break;
+                    }
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
                 }
             }
-            if !found {
-                return Err(fail(format!(
-                    "extra flow path from cap vertex {x} ended at {end}, not on another cap"
-                )));
-            }
+            let Some((x, n2, end)) = done else {
+                return Err(first_err.unwrap_or_else(|| fail("no extra path")));
+            };
+            cap_points.entry(node).or_default().push(x);
+            cap_points.entry(n2).or_default().push(end);
         }
         Ok(())
     };
