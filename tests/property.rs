@@ -464,6 +464,16 @@ fn seeds_56_219_continuations_nested_into_needle_faces() {
     }
 }
 
+/// Seeds 1047 and 1181 (wider hunt): `cap of vertex … has 2 boundary corners` — odd-cap pairing
+/// gave a cap with one point a second one; fixed by rounds (caps with 2 points get 2 more,
+/// then parities are fixed again).
+#[test]
+fn seeds_1047_1181_caps_left_with_two_points_by_odd_pairing() {
+    for seed in [1047, 1181] {
+        regression(seed);
+    }
+}
+
 /// Seed 1067 (wider hunt): `embedding made a near-degenerate triangle` made by an extra path
 /// from a cap; fixed by trying the next start point on the cap's contour when an extra path
 /// is blocked or makes such a triangle.
