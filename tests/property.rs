@@ -43,6 +43,12 @@ const SHARDS: u64 = 4;
 /// point", 1 "contour too short for four corners", 1 "cap ... has 2 boundary corners".
 /// Seeds 1000–1999: 71 such chart/quad errors and 2 field-solver failures (biharmonic, fixed:
 /// see `seed_1356_biharmonic_ill_conditioned_solves`).
+///
+/// Empty since the chart-robust fixes (2026-12-13; regression tests below). Seeds 1000–1199
+/// then had 0 chart/quad errors (6 before: 2 odd caps, 2 caps with 2 corners, 1 chart with 6
+/// corners, 1 near-degenerate triangle); seeds 2000–2299 had 4, all "embedding made a
+/// near-degenerate triangle": 2 from cap spokes (seeds 2189, 2206), 2 from extra cap paths
+/// whose every start point runs through one crowded spot (seeds 2051, 2286).
 pub const KNOWN_FAILURES: &[(u64, &str)] = &[];
 
 /// With `TOPCHART_ALLOW_LAYOUT_ERRORS=1`, clear errors of the chart and quad stages (not
