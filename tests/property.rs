@@ -43,32 +43,13 @@ const SHARDS: u64 = 4;
 /// point", 1 "contour too short for four corners", 1 "cap ... has 2 boundary corners".
 /// Seeds 1000–1999: 71 such chart/quad errors and 2 field-solver failures (biharmonic, fixed:
 /// see `seed_1356_biharmonic_ill_conditioned_solves`).
-pub const KNOWN_FAILURES: &[(u64, &str)] = &[
-    (
-        56,
-        "chart: chartification failed: embedding made a near-degenerate triangle (face 75930, area 9.346e-15 of the squared bounding-box diagonal)",
-    ),
-    (
-        96,
-        "chart: chartification failed: continuation from rhombus far-side corner vertex 11097: flow path: flow path blocked by barriers at Vertex(VertexId(11097)) after 0 steps",
-    ),
-    (
-        126,
-        "chart: chartification failed: cap of vertex vertex 482 has an odd number of corners and its flow reaches no other odd cap",
-    ),
-    (
-        129,
-        "chart: chartification failed: continuation from rhombus far-side corner vertex 1854: flow path: flow path blocked by barriers at Edge(HalfedgeId(2387), 0.5) after 46 steps",
-    ),
-    (
-        154,
-        "chart: chartification failed: chart 34 has 6 corners (102 faces, 96 boundary vertices): vertex 4207[c1,c1,f20*,f40*] vertex 3022[c1,c1,f74,f74] vertex 6445[c1,c1,f74,f74] vertex 6448[c1,c1,f74,f74] vertex 6513[c0,c0,f74*] vertex 2971[c0,c0,f40*,s84*]",
-    ),
-    (
-        219,
-        "chart: chartification failed: embedding made a near-degenerate triangle (face 77533, area 9.758e-15 of the squared bounding-box diagonal)",
-    ),
-];
+///
+/// Empty since the chart-robust fixes (2026-12-13; regression tests below). Seeds 1000–1199
+/// then had 0 chart/quad errors (6 before: 2 odd caps, 2 caps with 2 corners, 1 chart with 6
+/// corners, 1 near-degenerate triangle); seeds 2000–2299 had 4, all "embedding made a
+/// near-degenerate triangle": 2 from cap spokes (seeds 2189, 2206), 2 from extra cap paths
+/// whose every start point runs through one crowded spot (seeds 2051, 2286).
+pub const KNOWN_FAILURES: &[(u64, &str)] = &[];
 
 /// With `TOPCHART_ALLOW_LAYOUT_ERRORS=1`, clear errors of the chart and quad stages (not
 /// checker violations, not panics) are counted but do not fail the run — for long local runs
@@ -409,6 +390,7 @@ fn regression(seed: u64) {
     }
 }
 
+#[allow(unused_macros)]
 macro_rules! known_failure {
     ($($name:ident = $seed:literal, $why:literal;)*) => {$(
         #[test]
@@ -444,12 +426,67 @@ fn seeds_with_octagon_maps_collapsing_at_flat_corners() {
     }
 }
 
-// Named regression tests for the failing seeds (owners: src/chart, src/trace).
-known_failure! {
-    seed_56_embedding_near_degenerate = 56, "src/trace: embedding made a near-degenerate triangle";
-    seed_96_continuation_blocked_at_start = 96, "src/chart: continuation flow path blocked after 0 steps";
-    seed_126_odd_cap_unpaired = 126, "src/chart: odd cap whose flow reaches no other odd cap";
-    seed_129_continuation_blocked = 129, "src/chart: continuation flow path blocked by barriers";
-    seed_154_chart_with_6_corners = 154, "src/chart: chart with 6 corners";
-    seed_219_embedding_near_degenerate = 219, "src/trace: embedding made a near-degenerate triangle";
+/// Seed 154: `chart 34 has 6 corners` — a flow path crossed one iso-contour three times
+/// (embedded contours run through input vertices snapped onto them, a little off the level,
+/// so a monotone path near the level could cross back and forth); fixed by letting a path
+/// meet each contour at most once (`trace::flow::CrossOnce`).
+#[test]
+fn seed_154_flow_path_crossing_a_contour_three_times() {
+    regression(154);
 }
+
+/// Seeds 96 and 129: `continuation from rhombus far-side corner …: flow path blocked by
+/// barriers` — a rhombus side ended on its contour where the contour runs through input
+/// vertices snapped onto it (a little off the level, barriers), leaving its continuation no
+/// monotone way on (at once, or into a pocket); fixed by retrying the rhombus with its sides
+/// cut from paths traced on to the caps, and with other sizes, when a dry run of a corner's
+/// continuation is blocked. Seed 96 then also needed contours crossed at most once.
+#[test]
+fn seeds_96_129_rhombus_sides_ending_where_continuations_are_blocked() {
+    for seed in [96, 129] {
+        regression(seed);
+    }
+}
+
+/// Seed 126: `cap of vertex 482 has an odd number of corners and its flow reaches no other odd
+/// cap` — two odd maxima whose flow reaches only the minimum, whose contour reaches them only
+/// from places away from the middles of its 8 largest gaps; fixed by a second, denser round
+/// of dry runs (three points of every gap) when the first joins no two odd caps.
+#[test]
+fn seed_126_odd_caps_joined_through_a_cap_reaching_them_from_few_places() {
+    regression(126);
+}
+
+/// Seeds 56 and 219: `embedding made a near-degenerate triangle (…, area ~9e-15 of the squared
+/// bounding-box diagonal)` — continuation paths nested ever closer inside one needle-shaped
+/// input face (each new path taking the middle of the gap left between two earlier ones),
+/// until a split made a triangle below the layout's area limit; fixed by treating a
+/// continuation whose embedding makes such a triangle like a blocked one: it is moved to the
+/// front and all continuations are retraced.
+#[test]
+fn seeds_56_219_continuations_nested_into_needle_faces() {
+    for seed in [56, 219] {
+        regression(seed);
+    }
+}
+
+/// Seeds 1047 and 1181 (wider hunt): `cap of vertex … has 2 boundary corners` — odd-cap pairing
+/// gave a cap with one point a second one; fixed by rounds (caps with 2 points get 2 more,
+/// then parities are fixed again).
+#[test]
+fn seeds_1047_1181_caps_left_with_two_points_by_odd_pairing() {
+    for seed in [1047, 1181] {
+        regression(seed);
+    }
+}
+
+/// Seed 1067 (wider hunt): `embedding made a near-degenerate triangle` made by an extra path
+/// from a cap; fixed by trying the next start point on the cap's contour when an extra path
+/// is blocked or makes such a triangle.
+#[test]
+fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
+    regression(1067);
+}
+
+// Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
+// `known_failure! { seed_N_what = N, "owner: error"; }`.

@@ -7,10 +7,14 @@
 //!    side of `s` with a single contour `C1` meet it at `p1`, `p2`; stepping `r = d · mean edge
 //!    length` along `C1` either way gives `a, b` and `a', b'`, and the flow paths from these
 //!    four points into the saddle region end on the other contours at four more corners.
+//!    When a dry run of some corner's continuation (step 3) is blocked, the rhombus is
+//!    rebuilt with its sides cut from paths traced on to the caps (so each side ends where it
+//!    can go on) and with other sizes.
 //! 3. **T-junction removal** (§4.4): every rhombus corner is continued along the flow, away
 //!    from its saddle, until it reaches the contour of a cap. Caps that receive no path get
 //!    four (traced to the caps they flow to), caps with two get two more, and caps with an odd
-//!    count are paired through extra paths. Flow paths never cross or touch each other: each
+//!    count are paired through extra paths (routed over the caps that dry runs from their
+//!    contours reach). Flow paths never cross or touch each other: each
 //!    is traced with all earlier ones as barriers.
 //! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
 //!    corner.
@@ -36,6 +40,9 @@ use super::regions::Regions;
 
 /// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
 pub const MIN_AREA: f64 = 1e-14;
+
+/// How many start points an extra path from a cap is tried from.
+const EXTRA_PATH_TRIES: usize = 4;
 
 /// How often the continuation paths are retraced with a blocked one moved to the front.
 const MAX_REORDERS: usize = 8;
@@ -133,6 +140,8 @@ struct Builder {
     contours: Vec<Contour>,
     saddles: Vec<VertexId>,
     embed: EmbedOptions,
+    /// The squared bounding-box diagonal (splits never change the bounding box).
+    diag2: f64,
 }
 
 fn fail(s: impl Into<String>) -> LayoutError {
@@ -140,6 +149,18 @@ fn fail(s: impl Into<String>) -> LayoutError {
 }
 
 impl Builder {
+    /// A face at a vertex of `chain` with area at most [`MIN_AREA`] of the squared
+    /// bounding-box diagonal (embedding a chain makes new faces only at its vertices).
+    fn sliver_at(&self, chain: &[VertexId]) -> Option<FaceId> {
+        let min = MIN_AREA * self.diag2;
+        chain.iter().find_map(|&v| {
+            self.mesh
+                .outgoing(v)
+                .map(|h| self.mesh.face(h))
+                .find(|&f| !(self.mesh.face_area(f) > min))
+        })
+    }
+
     fn f(&self) -> &[f64] {
         self.mesh.attribute(F).unwrap_or(&[])
     }
@@ -181,8 +202,10 @@ impl Builder {
             o.barrier_vertices.insert(s);
         }
         let n0 = self.mesh.input_vertex_count();
-        for ch in &self.curves.chains {
+        for (id, ch) in self.curves.chains.iter().enumerate() {
             if let CurveKind::Contour(_) = ch.kind {
+                // A path meets a contour at most once (one chart corner per crossing).
+                o.cross_once.insert_chain(id as u32, &ch.vertices, true);
                 let n = ch.vertices.len();
                 for i in 0..n {
                     o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
@@ -248,16 +271,58 @@ impl Builder {
                 "flow path from vertex {start} reached critical vertex {v} instead of its target"
             )));
         }
-        let chain = crate::trace::embed::embed_polyline(&mut self.mesh, &path.points, &self.embed)?;
+        self.embed_path(start, &path.points, kind)
+    }
+
+    /// Embeds traced points (starting at vertex `start`) as a curve; returns its chain.
+    fn embed_path(
+        &mut self,
+        start: VertexId,
+        points: &[SurfacePoint],
+        kind: CurveKind,
+    ) -> Result<Vec<VertexId>, LayoutError> {
+        let chain = crate::trace::embed::embed_polyline(&mut self.mesh, points, &self.embed)?;
         self.curves.sync(&self.mesh);
         if chain.len() < 2 {
             return Err(fail(format!(
-                "flow path from vertex {start} is empty (traced {:?}, end {:?})",
-                path.points, path.end
+                "flow path from vertex {start} is empty (traced {points:?})"
             )));
         }
         self.curves.add(chain.clone(), false, kind);
         Ok(chain)
+    }
+
+    /// The rhombus side from corner `x` as the part, up to its first point on an `others`
+    /// contour, of a path traced on through that contour to a cap contour (`caps`): so the
+    /// side ends where its continuation can go on. `None` when no such path is found.
+    fn side_through(
+        &self,
+        x: VertexId,
+        into: Direction,
+        others: &[usize],
+        caps: &[usize],
+    ) -> Option<Vec<SurfacePoint>> {
+        let stops = self.contour_stops(caps);
+        let o = self.barriers_from(x, &[x]);
+        let path = trace_flow(
+            &self.mesh,
+            self.f(),
+            SurfacePoint::Vertex(x),
+            into,
+            &stops,
+            &o,
+        )
+        .ok()?;
+        if !matches!(path.end, FlowEnd::Stop(_)) {
+            return None;
+        }
+        let on_other = self.contour_stops(others);
+        let i = path.points.iter().skip(1).position(|&p| match p {
+            SurfacePoint::Vertex(v) => on_other.vertices.contains(v),
+            SurfacePoint::Edge(h, _) => on_other.edges.contains_halfedge(&self.mesh, h),
+            SurfacePoint::Face(..) => false,
+        })?;
+        Some(path.points[..i + 2].to_vec())
     }
 
     /// Cumulative arc length around a closed chain.
@@ -412,6 +477,8 @@ pub fn build_layout(
         .filter(|n| n.kind == CriticalKind::Saddle)
         .map(|n| n.vertex)
         .collect();
+    let (lo, hi) = m.bounding_box();
+    let diag2 = (0..3).map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k])).sum();
     let mut b = Builder {
         mesh: m,
         curves,
@@ -419,6 +486,7 @@ pub fn build_layout(
         contours,
         saddles,
         embed: EmbedOptions::default(),
+        diag2,
     };
     let mean_edge = mesh.mean_edge_length();
 
@@ -447,6 +515,21 @@ pub fn build_layout(
         node_contours,
     };
     let _ = &coarse.node_region;
+
+    let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
+        .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
+        .collect();
+    let cap_contour: BTreeMap<usize, usize> = cap_nodes
+        .iter()
+        .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
+        .collect();
+    if let Some(&n) = cap_nodes.iter().find(|n| !cap_contour.contains_key(n)) {
+        return Err(fail(format!(
+            "extremum at vertex {} has no contour around it",
+            reeb.nodes[n].vertex
+        )));
+    }
+    let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
 
     // ---- Rhombus charts ----
     // Rhombus corners and the direction to continue each away from its saddle.
@@ -574,32 +657,58 @@ pub fn build_layout(
                 "both separatrices of saddle {s} meet one point"
             )));
         }
-        let r = (opts.d * mean_edge).min(0.3 * gap);
-        // Corner points in cyclic order a, (p1), b, a', (p2), b'.
-        let targets = [p1 - r, p1 + r, p2 - r, p2 + r];
-        let mut corners = Vec::with_capacity(4);
-        for t in targets {
-            corners.push(b.point_on_contour(c1, t)?);
-        }
-        let uniq: HashSet<u32> = corners.iter().map(|v| v.0).collect();
-        if uniq.len() != 4 {
-            return Err(fail(format!(
-                "rhombus of saddle {s}: contour too short for four corners"
-            )));
-        }
-        // Four sides into the saddle region, ending on the other contours.
+        // The rhombus, retried with other sizes when a continuation from one of its eight
+        // corners would be blocked at once (e.g. a far-side corner landing where the contour
+        // runs through snapped input vertices, leaving no monotone way across it); if every
+        // size is blocked, the first one is kept and the continuation stage reports it.
         let into = to_single.reverse();
-        let mut ends = Vec::with_capacity(4);
-        for &x in &corners {
-            // Recomputed for every side: the previous side split a contour edge.
-            let stops = b.contour_stops(&others);
-            let o = b.barriers_from(x, &[x]);
-            let chain = b
-                .flow(x, into, &stops, &o, CurveKind::Flow)
-                .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
-            let q = *chain.last().unwrap_or(&x);
-            ends.push(q);
+        let snapshot = b.clone();
+        let mut first: Option<(Builder, [VertexId; 4], [VertexId; 4])> = None;
+        let mut first_err: Option<LayoutError> = None;
+        let mut chosen: Option<([VertexId; 4], [VertexId; 4])> = None;
+        for (attempt, &(scale, through)) in RHOMBUS_ATTEMPTS.iter().enumerate() {
+            if attempt > 0 {
+                b = snapshot.clone();
+            }
+            let r = (scale * opts.d * mean_edge).min(0.3 * gap);
+            let caps = through.then_some(&all_cap_contours[..]);
+            let site = RhombusSite {
+                saddle: s,
+                c1,
+                others: &others,
+                ends: [p1, p2],
+                into,
+            };
+            match rhombus(&mut b, &site, r, caps) {
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+                Ok((corners, ends)) => {
+                    let clear = corners
+                        .iter()
+                        .all(|&x| !continuation_blocked(&b, x, to_single, &all_cap_contours))
+                        && ends
+                            .iter()
+                            .all(|&q| !continuation_blocked(&b, q, into, &all_cap_contours));
+                    if clear {
+                        chosen = Some((corners, ends));
+                        break;
+                    }
+                    if first.is_none() {
+                        first = Some((b.clone(), corners, ends));
+                    }
+                }
+            }
         }
+        let (corners, ends) = match (chosen, first, first_err) {
+            (Some(x), _, _) => x,
+            (None, Some((kept, corners, ends)), _) => {
+                b = kept;
+                (corners, ends)
+            }
+            (None, None, Some(e)) => return Err(e),
+            (None, None, None) => return Err(fail(format!("rhombus of saddle {s}: no size"))),
+        };
         for &x in &corners {
             continuations.push((x, to_single, 0));
         }
@@ -611,20 +720,6 @@ pub fn build_layout(
     let t1 = std::time::Instant::now();
 
     // ---- T-junction removal: continue every rhombus corner to a cap ----
-    let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
-        .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
-        .collect();
-    let cap_contour: BTreeMap<usize, usize> = cap_nodes
-        .iter()
-        .filter_map(|&i| coarse.node_contours[i].first().map(|&c| (i, c)))
-        .collect();
-    if let Some(&n) = cap_nodes.iter().find(|n| !cap_contour.contains_key(n)) {
-        return Err(fail(format!(
-            "extremum at vertex {} has no contour around it",
-            reeb.nodes[n].vertex
-        )));
-    }
-    let all_cap_contours: Vec<usize> = cap_contour.values().copied().collect();
     // Points on each cap contour.
     let mut cap_points: BTreeMap<usize, Vec<VertexId>> = BTreeMap::new();
     let record_end = |b: &Builder, v: VertexId, cap_points: &mut BTreeMap<usize, Vec<VertexId>>| {
@@ -650,7 +745,21 @@ pub fn build_layout(
             }
             let stops = b.contour_stops(&all_cap_contours);
             let o = b.barriers_from(x, &[x]);
-            let chain = match b.flow(x, dir, &stops, &o, CurveKind::Flow) {
+            let traced = b
+                .flow(x, dir, &stops, &o, CurveKind::Flow)
+                .and_then(|chain| {
+                    // Faces only get smaller: a sliver now fails the layout later anyway, so it
+                    // counts as blocked (this path is moved to the front and all are retraced).
+                    match b.sliver_at(&chain) {
+                        Some(f) => Err(fail(format!(
+                            "embedding made a near-degenerate triangle ({f}, area {:.3e} of the \
+                         squared bounding-box diagonal)",
+                            b.mesh.face_area(f) / b.diag2
+                        ))),
+                        None => Ok(chain),
+                    }
+                });
+            let chain = match traced {
                 Ok(chain) => chain,
                 Err(e) => {
                     failed = Some((
@@ -701,10 +810,12 @@ pub fn build_layout(
         })
     };
     // Candidate new points on a cap's contour (middles of the largest gaps between its points,
-    // largest first, at most 8) with the cap a dry-run flow path from each reaches.
+    // largest first, at most 8; `dense`: the middle and both quarter points of every gap, at
+    // most 96) with the cap a dry-run flow path from each reaches.
     let candidates = |b: &Builder,
                       node: usize,
-                      cap_points: &BTreeMap<usize, Vec<VertexId>>|
+                      cap_points: &BTreeMap<usize, Vec<VertexId>>,
+                      dense: bool|
      -> Vec<(f64, Option<usize>)> {
         let c = cap_contour[&node];
         let vs = b.contour_vertices(c).to_vec();
@@ -737,9 +848,17 @@ pub fn build_layout(
         let f = b.f();
         let stops = b.contour_stops(&all_cap_contours);
         let o = b.barriers(&[]);
-        gaps.iter()
-            .take(8)
-            .map(|&(_, tc)| {
+        let spots: Vec<f64> = if dense {
+            gaps.iter()
+                .flat_map(|&(g, mid)| [mid, mid - g / 4.0, mid + g / 4.0])
+                .take(96)
+                .collect()
+        } else {
+            gaps.iter().take(8).map(|x| x.1).collect()
+        };
+        spots
+            .into_iter()
+            .map(|tc| {
                 let dest = b.contour_point(c, tc).and_then(|p| {
                     trace_flow(&b.mesh, f, p, dir_out(node), &stops, &o)
                         .ok()
@@ -752,121 +871,182 @@ pub fn build_layout(
             })
             .collect()
     };
+    // One extra path from arc length `t` on the cap's contour out to another cap: its start,
+    // the cap it reaches and its end.
+    let extra_path = |b: &mut Builder,
+                      node: usize,
+                      t: f64|
+     -> Result<(VertexId, usize, VertexId), LayoutError> {
+        let c = cap_contour[&node];
+        let x = b.point_on_contour(c, t)?;
+        let others: Vec<usize> = all_cap_contours
+            .iter()
+            .copied()
+            .filter(|&k| k != c)
+            .collect();
+        let stops = b.contour_stops(&others);
+        let o = b.barriers_from(x, &[x]);
+        let chain = b
+            .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
+            .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
+        if let Some(f) = b.sliver_at(&chain) {
+            return Err(fail(format!(
+                "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
+                 bounding-box diagonal)",
+                b.mesh.face_area(f) / b.diag2
+            )));
+        }
+        let end = *chain.last().unwrap_or(&x);
+        cap_contour
+            .iter()
+            .find(|&(&n2, &c2)| n2 != node && b.contour_vertices(c2).contains(&end))
+            .map(|(&n2, _)| (x, n2, end))
+            .ok_or_else(|| {
+                fail(format!(
+                    "extra flow path from cap vertex {x} ended at {end}, not on another cap"
+                ))
+            })
+    };
     // Adds `count` points on the cap's contour and traces them out to other caps; the first
     // candidate whose dry-run path reaches a cap accepted by `prefer` is taken.
     let add_points = |b: &mut Builder,
                       node: usize,
                       count: usize,
                       prefer: &dyn Fn(usize) -> bool,
-                      cap_points: &mut BTreeMap<usize, Vec<VertexId>>|
+                      cap_points: &mut BTreeMap<usize, Vec<VertexId>>,
+                      dense: bool|
      -> Result<(), LayoutError> {
-        let c = cap_contour[&node];
         for _ in 0..count {
-            let cands = candidates(b, node, cap_points);
-            let t = cands
+            let cands = candidates(b, node, cap_points, dense);
+            // Preferred destinations first; the next candidate is tried when a path is blocked
+            // or its embedding makes a near-degenerate triangle.
+            let mut order: Vec<f64> = cands
                 .iter()
-                .find(|(_, d)| d.is_some_and(prefer))
-                .or(cands.first())
-                .map_or(0.0, |x| x.0);
-            let x = b.point_on_contour(c, t)?;
-            cap_points.entry(node).or_default().push(x);
-            let others: Vec<usize> = all_cap_contours
-                .iter()
-                .copied()
-                .filter(|&k| k != c)
+                .filter(|(_, d)| d.is_some_and(prefer))
+                .chain(cands.iter().filter(|(_, d)| !d.is_some_and(prefer)))
+                .map(|x| x.0)
+                .take(EXTRA_PATH_TRIES)
                 .collect();
-            let stops = b.contour_stops(&others);
-            let o = b.barriers_from(x, &[x]);
-            let chain = b
-                .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
-                .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
-            let end = *chain.last().unwrap_or(&x);
-            let mut found = false;
-            for (&n2, &c2) in &cap_contour {
-                if n2 != node && b.contour_vertices(c2).contains(&end) {
-                    cap_points.entry(n2).or_default().push(end);
-                    found = true;
-                    break;
-                }
+            if order.is_empty() {
+                order.push(0.0);
             }
-            if !found {
-                return Err(fail(format!(
-                    "extra flow path from cap vertex {x} ended at {end}, not on another cap"
-                )));
-            }
-        }
-        Ok(())
-    };
-    for &node in &cap_nodes {
-        let k = cap_points.get(&node).map_or(0, |p| p.len());
-        if k == 0 {
-            // Four evenly spread: add one, then three in the largest gaps.
-            add_points(&mut b, node, 4, &|_| true, &mut cap_points)?;
-        } else if k == 2 {
-            add_points(&mut b, node, 2, &|_| true, &mut cap_points)?;
-        }
-    }
-    // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
-    // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
-    // start and flips that of its end.
-    for _ in 0..4 * cap_nodes.len() + 4 {
-        let count =
-            |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
-        let odd: Vec<usize> = cap_nodes
-            .iter()
-            .copied()
-            .filter(|&n| count(n, &cap_points) % 2 == 1)
-            .collect();
-        let Some(&first) = odd.first() else { break };
-        let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
-            .iter()
-            .map(|&n| {
-                let mut d: Vec<usize> = candidates(&b, n, &cap_points)
-                    .into_iter()
-                    .filter_map(|x| x.1)
-                    .collect();
-                d.sort_unstable();
-                d.dedup();
-                (n, d)
-            })
-            .collect();
-        // BFS from `start` to the nearest other odd cap: (target, BFS parents).
-        let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
-            let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
-            let mut queue = std::collections::VecDeque::from([start]);
-            while let Some(n) = queue.pop_front() {
-                if n != start && count(n, &cap_points) % 2 == 1 {
-                    return Some((n, prev));
+            let snapshot = (order.len() > 1).then(|| b.clone());
+            let mut first_err = None;
+            let mut done = None;
+            for (i, &t) in order.iter().enumerate() {
+                if i > 0
+                    && let Some(snap) = &snapshot
+                {
+                    *b = snap.clone();
                 }
-                for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
-                    if m != start && !prev.contains_key(&m) {
-                        prev.insert(m, n);
-                        queue.push_back(m);
+                match extra_path(b, node, t) {
+                    Ok(r) => {
+                        done = Some(r);
+                        break;
+                    }
+                    Err(e) => {
+                        first_err.get_or_insert(e);
                     }
                 }
             }
-            None
-        };
-        // Reach is directed (minima flow to maxima and back along different paths): start from
-        // the first odd cap that reaches another one.
-        let Some((start, (target, prev))) = odd
-            .iter()
-            .find_map(|&start| search(start).map(|r| (start, r)))
-        else {
-            return Err(fail(format!(
-                "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
-                reeb.nodes[first].vertex
-            )));
-        };
-        // First hop on the way from start to target.
-        let mut hop = target;
-        while prev.get(&hop) != Some(&start) {
-            match prev.get(&hop) {
-                Some(&p) => hop = p,
-                None => break,
+            let Some((x, n2, end)) = done else {
+                return Err(first_err.unwrap_or_else(|| fail("no extra path")));
+            };
+            cap_points.entry(node).or_default().push(x);
+            cap_points.entry(n2).or_default().push(end);
+        }
+        Ok(())
+    };
+    // Rounds: pairing odd caps can leave a cap with 2 points (it had 1), and the two paths it
+    // then gets change the parity of the caps they reach.
+    for _round in 0..4 {
+        for &node in &cap_nodes {
+            let k = cap_points.get(&node).map_or(0, |p| p.len());
+            if k == 0 {
+                // Four evenly spread: add one, then three in the largest gaps.
+                add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
+            } else if k == 2 {
+                add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
             }
         }
-        add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points)?;
+        // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
+        // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
+        // start and flips that of its end.
+        for _ in 0..4 * cap_nodes.len() + 4 {
+            let count =
+                |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
+            let odd: Vec<usize> = cap_nodes
+                .iter()
+                .copied()
+                .filter(|&n| count(n, &cap_points) % 2 == 1)
+                .collect();
+            let Some(&first) = odd.first() else { break };
+            // Reach by dry runs from the largest gaps first; only if that joins no two odd caps,
+            // from three points of every gap (a cap's contour may reach some caps only from a
+            // few places).
+            let mut route = None;
+            for dense in [false, true] {
+                let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
+                    .iter()
+                    .map(|&n| {
+                        let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
+                            .into_iter()
+                            .filter_map(|x| x.1)
+                            .collect();
+                        d.sort_unstable();
+                        d.dedup();
+                        (n, d)
+                    })
+                    .collect();
+                // BFS from `start` to the nearest other odd cap: (target, BFS parents).
+                let search = |start: usize| -> Option<(usize, BTreeMap<usize, usize>)> {
+                    let mut prev: BTreeMap<usize, usize> = BTreeMap::new();
+                    let mut queue = std::collections::VecDeque::from([start]);
+                    while let Some(n) = queue.pop_front() {
+                        if n != start && count(n, &cap_points) % 2 == 1 {
+                            return Some((n, prev));
+                        }
+                        for &m in reach.get(&n).map_or(&[][..], |v| v.as_slice()) {
+                            if m != start && !prev.contains_key(&m) {
+                                prev.insert(m, n);
+                                queue.push_back(m);
+                            }
+                        }
+                    }
+                    None
+                };
+                // Reach is directed (minima flow to maxima and back along different paths): start
+                // from the first odd cap that reaches another one.
+                if let Some((start, (target, prev))) = odd
+                    .iter()
+                    .find_map(|&start| search(start).map(|r| (start, r)))
+                {
+                    // First hop on the way from start to target.
+                    let mut hop = target;
+                    while prev.get(&hop) != Some(&start) {
+                        match prev.get(&hop) {
+                            Some(&p) => hop = p,
+                            None => break,
+                        }
+                    }
+                    route = Some((start, hop, dense));
+                    break;
+                }
+            }
+            let Some((start, hop, dense)) = route else {
+                return Err(fail(format!(
+                    "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
+                    reeb.nodes[first].vertex
+                )));
+            };
+            add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense)?;
+        }
+        let short = cap_nodes
+            .iter()
+            .any(|n| cap_points.get(n).is_none_or(|p| p.len() == 2));
+        if !short {
+            break;
+        }
     }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
@@ -958,6 +1138,91 @@ pub fn build_layout(
         t_removal_seconds,
     )?;
     Ok(layout)
+}
+
+/// Rhombus attempts: the size factor of `d · mean edge` (the first is the paper's) and
+/// whether the sides are cut from paths traced on to the caps.
+const RHOMBUS_ATTEMPTS: [(f64, bool); 6] = [
+    (1.0, false),
+    (1.0, true),
+    (0.7, false),
+    (0.7, true),
+    (0.5, true),
+    (1.4, true),
+];
+
+/// Where a saddle's rhombus goes.
+#[derive(Clone, Copy)]
+struct RhombusSite<'a> {
+    saddle: VertexId,
+    /// The single contour.
+    c1: usize,
+    /// The contours on the other side.
+    others: &'a [usize],
+    /// Arc-length positions of the separatrix ends on `c1`.
+    ends: [f64; 2],
+    /// From `c1` into the saddle region.
+    into: Direction,
+}
+
+/// Builds the rhombus of saddle `s` with corners at arc length `p ± r` on its single contour
+/// `c1` for both separatrix ends `p`, and its four sides into the saddle region, ending on the
+/// `others` contours (with `through = Some(caps)`, each side is cut from a path traced on to
+/// a cap contour where one is found, see [`Builder::side_through`]). Returns the corners and
+/// the sides' ends.
+fn rhombus(
+    b: &mut Builder,
+    site: &RhombusSite<'_>,
+    r: f64,
+    through: Option<&[usize]>,
+) -> Result<([VertexId; 4], [VertexId; 4]), LayoutError> {
+    let RhombusSite {
+        saddle: s,
+        c1,
+        others,
+        ends: [p1, p2],
+        into,
+    } = *site;
+    // Corner points in cyclic order a, (p1), b, a', (p2), b'.
+    let targets = [p1 - r, p1 + r, p2 - r, p2 + r];
+    let mut corners = [VertexId::INVALID; 4];
+    for (k, t) in targets.into_iter().enumerate() {
+        corners[k] = b.point_on_contour(c1, t)?;
+    }
+    let uniq: HashSet<u32> = corners.iter().map(|v| v.0).collect();
+    if uniq.len() != 4 {
+        return Err(fail(format!(
+            "rhombus of saddle {s}: contour too short for four corners"
+        )));
+    }
+    // Four sides into the saddle region, ending on the other contours.
+    let mut ends = [VertexId::INVALID; 4];
+    for (k, &x) in corners.iter().enumerate() {
+        let side = through.and_then(|caps| b.side_through(x, into, others, caps));
+        let chain = match side {
+            Some(points) => b.embed_path(x, &points, CurveKind::Flow),
+            None => {
+                // Recomputed for every side: the previous side split a contour edge.
+                let stops = b.contour_stops(others);
+                let o = b.barriers_from(x, &[x]);
+                b.flow(x, into, &stops, &o, CurveKind::Flow)
+            }
+        }
+        .map_err(|e| fail(format!("rhombus side of saddle {s}: {e}")))?;
+        ends[k] = *chain.last().unwrap_or(&x);
+    }
+    Ok((corners, ends))
+}
+
+/// Whether the continuation of a rhombus corner `x` (in direction `dir`, to a cap contour)
+/// would fail with the curves embedded so far (a dry run; corners on a cap contour need none).
+fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]) -> bool {
+    if caps.iter().any(|&c| b.contour_vertices(c).contains(&x)) {
+        return false;
+    }
+    let stops = b.contour_stops(caps);
+    let o = b.barriers_from(x, &[x]);
+    trace_flow(&b.mesh, b.f(), SurfacePoint::Vertex(x), dir, &stops, &o).is_err()
 }
 
 /// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at
