@@ -215,6 +215,14 @@ struct QuadArgs {
     /// to raise it).
     #[arg(long)]
     no_repair: bool,
+    /// Stretch reweighting steps of every chart map (0: plain harmonic maps, which
+    /// compress protrusions).
+    #[arg(long, default_value_t = topchart::quad::DEFAULT_STRETCH_ITERATIONS, value_name = "K")]
+    stretch_steps: usize,
+    /// Rounds of error-driven refinement of the side counts under --quads (0: every chain
+    /// gets its rounded mean length over the edge length).
+    #[arg(long, default_value_t = topchart::quad::DEFAULT_REFINE_ROUNDS, value_name = "K")]
+    refine_rounds: usize,
 }
 
 /// Input and output of the commands that run the pipeline.
@@ -619,6 +627,8 @@ fn quad_options(a: &QuadArgs) -> Result<topchart::quad::QuadOptions, Error> {
         density,
         smooth: a.smooth,
         untangle: !a.no_repair,
+        stretch_iterations: a.stretch_steps,
+        refine_rounds: a.refine_rounds,
     })
 }
 
@@ -931,6 +941,8 @@ fn demo(args: &DemoArgs) -> Result<ExitCode, Error> {
                 quads: args.quads,
                 smooth: 0,
                 no_repair: false,
+                stretch_steps: topchart::quad::DEFAULT_STRETCH_ITERATIONS,
+                refine_rounds: topchart::quad::DEFAULT_REFINE_ROUNDS,
             })?,
             render: Some(size),
             progress: !args.quiet,

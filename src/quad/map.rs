@@ -106,39 +106,365 @@ pub fn prepare(layout: &Layout, sides: &SideLayout) -> Result<Prepared, QuadErro
 /// map's domain. Less than 1, so every interior lattice point stays inside the domain.
 pub const FLAT_CORNER_OFFSET: f64 = 0.3;
 
-/// One chart's map and its interior grid points.
+/// One chart's map onto its rectangle and its interior grid points.
+///
+/// The map is stored as the harmonic basis functions of the chart's corners: the boundary
+/// data is linear in the corners' positions on the rectangle, so the map for any other side
+/// counts is a linear combination ([`remap_all`]) and needs no new solve.
 #[derive(Clone, Debug)]
 pub struct ChartMap {
     /// The chart.
     pub chart: u32,
     /// Whether the uniform-weight fallback was needed.
     pub uniform_fallback: bool,
+    /// Stretch reweighting steps kept.
+    pub stretch_steps: usize,
     /// Surface positions of the interior grid points `(x, y)`, `0 < x < W`, `0 < y < H`,
     /// row by row (`index = (y − 1)(W − 1) + (x − 1)`).
     pub interior: Vec<[f64; 3]>,
     /// Smallest triangle area in the map divided by the mean (> 0: no flip).
     pub min_area_ratio: f64,
+    /// Refined-mesh vertex of every local vertex (boundary loop first).
+    global: Vec<VertexId>,
+    /// Triangles in local numbering.
+    tris: Vec<[usize; 3]>,
+    /// Side and arc-length fraction of every boundary vertex.
+    boundary_t: Vec<(usize, f64)>,
+    /// `phi[v · nc + k]`: weight of corner `k`'s position in interior vertex `v`'s image
+    /// (interior vertices only, `v` counted from the first interior one).
+    phi: Vec<f64>,
+    /// The map at the current counts.
+    uv: Vec<[f64; 2]>,
 }
 
-/// Maps every chart (in parallel).
-pub fn map_all(prep: &Prepared, sides: &SideLayout) -> Result<Vec<ChartMap>, QuadError> {
+/// Maps every chart (in parallel), with at most `stretch_iterations` steps of stretch
+/// reweighting each, and samples the interior grid points.
+pub fn map_all(
+    prep: &Prepared,
+    sides: &SideLayout,
+    stretch_iterations: usize,
+) -> Result<Vec<ChartMap>, QuadError> {
     sides
         .charts
         .par_iter()
         .enumerate()
-        .map(|(ci, rect)| map_chart(prep, rect, &prep.faces[ci]))
+        .map(|(ci, rect)| {
+            let mut m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations)?;
+            m.sample_interior(&prep.mesh, rect)?;
+            Ok(m)
+        })
         .collect()
+}
+
+/// Updates every chart's map to new side counts (a linear combination of its basis; a chart
+/// whose combination folds — only possible by rounding — is solved again) and resamples the
+/// interior grid points.
+pub fn remap_all(
+    prep: &Prepared,
+    sides: &SideLayout,
+    maps: &mut [ChartMap],
+    stretch_iterations: usize,
+) -> Result<(), QuadError> {
+    maps.par_iter_mut()
+        .zip(sides.charts.par_iter())
+        .enumerate()
+        .try_for_each(|(ci, (m, rect))| {
+            let uv = m.uv_for(rect);
+            if m.folds(&uv) {
+                *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations)?;
+            } else {
+                m.uv = uv;
+            }
+            m.sample_interior(&prep.mesh, rect)
+        })
+}
+
+/// Positions of the corners in the map's domain: rectangle corners at their integer points,
+/// flat octagon corners pushed outward so the domain is strictly convex there (an interior
+/// region touching only the two sides at a flat corner would otherwise collapse onto the
+/// rectangle's side).
+fn corner_positions(rect: &ChartRect) -> Vec<[f64; 2]> {
+    (0..rect.corners.len())
+        .map(|i| {
+            let p = rect.corner_uv[i];
+            let p = [p[0] as f64, p[1] as f64];
+            if rect.is_rectangle_corner(i) {
+                p
+            } else {
+                let d = DIRS[rect.dirs[i] as usize];
+                // Outward normal of a counter-clockwise side: its direction turned clockwise.
+                [
+                    p[0] + FLAT_CORNER_OFFSET * d[1] as f64,
+                    p[1] - FLAT_CORNER_OFFSET * d[0] as f64,
+                ]
+            }
+        })
+        .collect()
+}
+
+impl ChartMap {
+    /// The map for the counts of `rect`.
+    fn uv_for(&self, rect: &ChartRect) -> Vec<[f64; 2]> {
+        let cp = corner_positions(rect);
+        let nc = cp.len();
+        let nb = self.boundary_t.len();
+        let mut uv = Vec::with_capacity(self.global.len());
+        for &(i, t) in &self.boundary_t {
+            let (start, end) = (cp[i], cp[(i + 1) % nc]);
+            uv.push([
+                start[0] + t * (end[0] - start[0]),
+                start[1] + t * (end[1] - start[1]),
+            ]);
+        }
+        for v in 0..self.global.len() - nb {
+            // Before the basis is solved: only the boundary is meaningful.
+            let Some(w) = self.phi.get(v * nc..(v + 1) * nc) else {
+                uv.push([0.0; 2]);
+                continue;
+            };
+            let mut p = [0.0; 2];
+            for k in 0..nc {
+                p[0] += w[k] * cp[k][0];
+                p[1] += w[k] * cp[k][1];
+            }
+            uv.push(p);
+        }
+        uv
+    }
+
+    /// Whether some triangle has non-positive area under `uv`.
+    fn folds(&self, uv: &[[f64; 2]]) -> bool {
+        self.tris
+            .iter()
+            .any(|t| !(signed_area(uv[t[0]], uv[t[1]], uv[t[2]]) > 0.0))
+    }
+
+    /// Samples the interior grid points of `rect` (at the current map).
+    fn sample_interior(&mut self, mesh: &TriMesh, rect: &ChartRect) -> Result<(), QuadError> {
+        let areas: Vec<f64> = self
+            .tris
+            .iter()
+            .map(|t| signed_area(self.uv[t[0]], self.uv[t[1]], self.uv[t[2]]))
+            .collect();
+        let flipped = areas.iter().filter(|&&a| !(a > 0.0)).count();
+        if flipped > 0 {
+            return Err(QuadError::Folded {
+                chart: self.chart,
+                flipped,
+            });
+        }
+        let mean = areas.iter().sum::<f64>() / areas.len().max(1) as f64;
+        self.min_area_ratio = areas.iter().cloned().fold(f64::INFINITY, f64::min) / mean;
+        let [w, h] = rect.size;
+        let (iw, ih) = (w.saturating_sub(1) as usize, h.saturating_sub(1) as usize);
+        let (pts, _, missing) = self.lattice(mesh, 1.0, 1, [iw, ih], usize::MAX);
+        if let Some(&idx) = missing.first() {
+            return Err(QuadError::Layout(format!(
+                "chart {}: grid point ({}, {}) lies outside its map",
+                self.chart,
+                idx % iw + 1,
+                idx / iw + 1
+            )));
+        }
+        self.interior = pts;
+        Ok(())
+    }
+
+    /// Surface points and unit normals at the half-integer lattice of `rect`: `(i / 2, j / 2)`
+    /// for `0 ≤ i ≤ 2W`, `0 ≤ j ≤ 2H`, row by row (NaN where a point could not be located).
+    pub fn half_lattice(&self, mesh: &TriMesh, rect: &ChartRect) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let [w, h] = rect.size;
+        let dims = [2 * w as usize + 1, 2 * h as usize + 1];
+        let (pts, tri, _) = self.lattice(mesh, 0.5, 0, dims, 64);
+        let normals = tri
+            .iter()
+            .map(|&t| match self.tris.get(t) {
+                Some(t) => {
+                    let [a, b, c] = t.map(|i| mesh.position(self.global[i]));
+                    let n = crate::mesh::trimesh::cross(sub(b, a), sub(c, a));
+                    let l = norm(n);
+                    if l > 0.0 {
+                        [n[0] / l, n[1] / l, n[2] / l]
+                    } else {
+                        [f64::NAN; 3]
+                    }
+                }
+                None => [f64::NAN; 3],
+            })
+            .collect();
+        (pts, normals)
+    }
+
+    /// Surface points of the lattice `((i0 + i) s, (i0 + j) s)`, `i < dims[0]`, `j < dims[1]`,
+    /// row by row, by rasterizing the map's triangles; points no triangle contains (only by
+    /// rounding) take the nearest triangle's point, for at most `fallbacks` points within
+    /// 1e-6 of the map (the others stay NaN and are returned as missing).
+    fn lattice(
+        &self,
+        mesh: &TriMesh,
+        s: f64,
+        i0: usize,
+        dims: [usize; 2],
+        fallbacks: usize,
+    ) -> (Vec<[f64; 3]>, Vec<usize>, Vec<usize>) {
+        let [ni, nj] = dims;
+        let uv = &self.uv;
+        let mut out: Vec<[f64; 3]> = vec![[f64::NAN; 3]; ni * nj];
+        let mut found = vec![false; ni * nj];
+        let mut tri_of = vec![usize::MAX; ni * nj];
+        let pos = |li: usize| mesh.position(self.global[li]);
+        let interp = |t: &[usize; 3], b: [f64; 3]| {
+            let (p0, p1, p2) = (pos(t[0]), pos(t[1]), pos(t[2]));
+            [
+                b[0] * p0[0] + b[1] * p1[0] + b[2] * p2[0],
+                b[0] * p0[1] + b[1] * p1[1] + b[2] * p2[1],
+                b[0] * p0[2] + b[1] * p1[2] + b[2] * p2[2],
+            ]
+        };
+        if ni == 0 || nj == 0 {
+            return (out, tri_of, Vec::new());
+        }
+        let (lo, hi_i, hi_j) = (i0 as f64, (i0 + ni - 1) as f64, (i0 + nj - 1) as f64);
+        for (ti, t) in self.tris.iter().enumerate() {
+            let (a, b, c) = (uv[t[0]], uv[t[1]], uv[t[2]]);
+            let area = signed_area(a, b, c);
+            let x0 = (a[0].min(b[0]).min(c[0]) / s).ceil().max(lo);
+            let x1 = (a[0].max(b[0]).max(c[0]) / s).floor().min(hi_i);
+            let y0 = (a[1].min(b[1]).min(c[1]) / s).ceil().max(lo);
+            let y1 = (a[1].max(b[1]).max(c[1]) / s).floor().min(hi_j);
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            let tol = -1e-12 * area.max(f64::MIN_POSITIVE);
+            for y in (y0 as usize)..=(y1 as usize) {
+                for x in (x0 as usize)..=(x1 as usize) {
+                    let idx = (y - i0) * ni + (x - i0);
+                    if found[idx] {
+                        continue;
+                    }
+                    let p = [x as f64 * s, y as f64 * s];
+                    let ba = signed_area(p, b, c);
+                    let bb = signed_area(a, p, c);
+                    let bc = signed_area(a, b, p);
+                    if ba >= tol && bb >= tol && bc >= tol {
+                        let sum = ba.max(0.0) + bb.max(0.0) + bc.max(0.0);
+                        let bary = [ba.max(0.0) / sum, bb.max(0.0) / sum, bc.max(0.0) / sum];
+                        out[idx] = interp(t, bary);
+                        found[idx] = true;
+                        tri_of[idx] = ti;
+                    }
+                }
+            }
+        }
+        let mut missing = Vec::new();
+        let mut tries = 0;
+        for idx in 0..found.len() {
+            if found[idx] {
+                continue;
+            }
+            if tries >= fallbacks {
+                missing.push(idx);
+                continue;
+            }
+            tries += 1;
+            let p = [(idx % ni + i0) as f64 * s, (idx / ni + i0) as f64 * s];
+            let mut best: Option<(f64, usize, [f64; 3])> = None;
+            for (ti, t) in self.tris.iter().enumerate() {
+                let (b, d) = nearest_bary(p, uv[t[0]], uv[t[1]], uv[t[2]]);
+                if best.is_none_or(|(bd, _, _)| d < bd) {
+                    best = Some((d, ti, b));
+                }
+            }
+            match best {
+                Some((d, ti, b)) if d < 1e-6 => {
+                    out[idx] = interp(&self.tris[ti], b);
+                    tri_of[idx] = ti;
+                }
+                _ => missing.push(idx),
+            }
+        }
+        (out, tri_of, missing)
+    }
+}
+
+/// A stretch reweighting step is kept only if it lowers the stretch energy below this
+/// fraction of the previous one.
+pub const STRETCH_PROGRESS: f64 = 0.99;
+
+/// Relative L2 stretch (Sander et al. 2001) of the map from `uv` onto the surface `pos`:
+/// the energy `Σ A₃ σ² / Σ A₃ · Σ A₂ / Σ A₃` (1 for a map of uniform scale, larger the more
+/// the map varies), and every vertex's stretch divided by the mean (area-weighted RMS over
+/// its faces; `None` if some face is degenerate).
+fn stretch_energy(
+    pos: &[[f64; 3]],
+    tris: &[[usize; 3]],
+    uv: &[[f64; 2]],
+) -> (f64, Option<Vec<f64>>) {
+    let mut num = vec![0.0; pos.len()];
+    let mut den = vec![0.0; pos.len()];
+    let (mut e, mut a3, mut a2) = (0.0, 0.0, 0.0);
+    let mut ok = true;
+    for t in tris {
+        let [q1, q2, q3] = t.map(|i| uv[i]);
+        let [p1, p2, p3] = t.map(|i| pos[i]);
+        let area2 = signed_area(q1, q2, q3);
+        let area3 = 0.5 * norm(crate::mesh::trimesh::cross(sub(p2, p1), sub(p3, p1)));
+        if !(area2 > 0.0 && area3 > 0.0) {
+            ok = false;
+            continue;
+        }
+        let mut ss = 0.0;
+        let mut st = 0.0;
+        for k in 0..3 {
+            let ds = p1[k] * (q2[1] - q3[1]) + p2[k] * (q3[1] - q1[1]) + p3[k] * (q1[1] - q2[1]);
+            let dt = p1[k] * (q3[0] - q2[0]) + p2[k] * (q1[0] - q3[0]) + p3[k] * (q2[0] - q1[0]);
+            ss += ds * ds;
+            st += dt * dt;
+        }
+        let sigma2 = 0.5 * (ss + st) / (4.0 * area2 * area2);
+        e += area3 * sigma2;
+        a3 += area3;
+        a2 += area2;
+        for &i in t {
+            num[i] += area3 * sigma2;
+            den[i] += area3;
+        }
+    }
+    if !(a3 > 0.0) {
+        return (f64::INFINITY, None);
+    }
+    let mean2 = e / a3;
+    let energy = mean2 * a2 / a3;
+    if !ok {
+        return (energy, None);
+    }
+    let sigma: Vec<f64> = num
+        .iter()
+        .zip(&den)
+        .map(|(&n, &d)| {
+            if d > 0.0 {
+                (n / d / mean2).sqrt().clamp(1e-3, 1e3)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (energy, Some(sigma))
 }
 
 fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
 }
 
-/// Maps one chart onto its rectangle and samples its interior grid points.
+/// A factored chart Laplacian and the map it gave.
+type Solved = (DirichletSolver, Vec<[f64; 2]>);
+
+/// Maps one chart onto its rectangle (the interior grid points are sampled by the caller).
 pub fn map_chart(
     prep: &Prepared,
     rect: &ChartRect,
     faces: &[FaceId],
+    stretch_iterations: usize,
 ) -> Result<ChartMap, QuadError> {
     let mesh = &prep.mesh;
     let chart = rect.chart;
@@ -162,175 +488,141 @@ pub fn map_chart(
         })
         .collect();
     let n = global.len();
-    // Boundary conditions by arc length along every side, between the corners' positions:
-    // rectangle corners at their integer points, flat octagon corners pushed outward so the
-    // domain is strictly convex there (an interior region touching only the two sides at a
-    // flat corner would otherwise collapse onto the rectangle's side).
+    // Boundary conditions by arc length along every side, between the corners' positions.
     let nc = rect.corners.len();
-    let corner_pos: Vec<[f64; 2]> = (0..nc)
-        .map(|i| {
-            let p = rect.corner_uv[i];
-            let p = [p[0] as f64, p[1] as f64];
-            if rect.is_rectangle_corner(i) {
-                p
-            } else {
-                let d = DIRS[rect.dirs[i] as usize];
-                // Outward normal of a counter-clockwise side: its direction turned clockwise.
-                [
-                    p[0] + FLAT_CORNER_OFFSET * d[1] as f64,
-                    p[1] - FLAT_CORNER_OFFSET * d[0] as f64,
-                ]
-            }
-        })
-        .collect();
-    let mut uv = vec![[0.0f64; 2]; n];
+    let mut boundary_t = vec![(0usize, 0.0f64); nb];
     for i in 0..nc {
         let vs = rect.side_vertices(i);
-        let (start, end) = (corner_pos[i], corner_pos[(i + 1) % nc]);
         let mut acc = vec![0.0; vs.len()];
         for j in 1..vs.len() {
             acc[j] = acc[j - 1] + norm(sub(mesh.position(vs[j]), mesh.position(vs[j - 1])));
         }
         let total = acc[vs.len() - 1];
-        for (j, v) in vs.iter().enumerate() {
+        // The side's last vertex is the next side's first (t = 0 there).
+        for (j, v) in vs.iter().enumerate().take(vs.len() - 1) {
             let t = if total > 0.0 {
                 acc[j] / total
             } else {
                 j as f64 / (vs.len() - 1) as f64
             };
-            let li = local[&v.0];
-            uv[li] = [
-                start[0] + t * (end[0] - start[0]),
-                start[1] + t * (end[1] - start[1]),
-            ];
+            boundary_t[local[&v.0]] = (i, t);
         }
     }
-    let mut uniform_fallback = false;
+    let mut m = ChartMap {
+        chart,
+        uniform_fallback: false,
+        stretch_steps: 0,
+        interior: Vec::new(),
+        min_area_ratio: 0.0,
+        global,
+        tris,
+        boundary_t,
+        phi: Vec::new(),
+        uv: Vec::new(),
+    };
+    let mut uv = m.uv_for(rect);
     if n > nb {
         let constrained: Vec<usize> = (0..nb).collect();
         let xs: Vec<f64> = (0..nb).map(|i| uv[i][0]).collect();
         let ys: Vec<f64> = (0..nb).map(|i| uv[i][1]).collect();
-        let mut solved = false;
-        for uniform in [false, true] {
-            let edges = weights(mesh, &tris, &global, uniform);
-            let l =
-                SymmetricMatrix::from_laplacian_edges(n, &edges).map_err(|e| QuadError::Solve {
-                    chart,
-                    message: e.to_string(),
-                })?;
-            let solver = DirichletSolver::new(&l, &constrained).map_err(|e| QuadError::Solve {
-                chart,
-                message: e.to_string(),
-            })?;
-            let sol = solver
-                .solve_many(&[&xs, &ys], None)
-                .map_err(|e| QuadError::Solve {
-                    chart,
-                    message: e.to_string(),
-                })?;
+        let err = |e: crate::field::solver::SolverError| QuadError::Solve {
+            chart,
+            message: e.to_string(),
+        };
+        // Factors and solves with the given edge weights; `None` when the map folds.
+        let boundary_uv = uv.clone();
+        let tris = &m.tris;
+        let solve = |edges: &[(usize, usize, f64)]| -> Result<Option<Solved>, QuadError> {
+            let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
+            let solver = DirichletSolver::new(&l, &constrained).map_err(err)?;
+            let sol = solver.solve_many(&[&xs, &ys], None).map_err(err)?;
+            let mut out = boundary_uv.clone();
             for v in nb..n {
-                uv[v] = [sol[0][v], sol[1][v]];
+                out[v] = [sol[0][v], sol[1][v]];
             }
-            let flipped = tris
+            let folds = tris
                 .iter()
-                .filter(|t| !(signed_area(uv[t[0]], uv[t[1]], uv[t[2]]) > 0.0))
-                .count();
-            if flipped == 0 {
-                solved = true;
-                uniform_fallback = uniform;
+                .any(|t| !(signed_area(out[t[0]], out[t[1]], out[t[2]]) > 0.0));
+            Ok(if folds { None } else { Some((solver, out)) })
+        };
+        let mut edges = weights(mesh, tris, &m.global, false);
+        let mut solver = match solve(&edges)? {
+            Some((sv, sol)) => {
+                uv = sol;
+                sv
+            }
+            None => {
+                edges = weights(mesh, tris, &m.global, true);
+                match solve(&edges)? {
+                    Some((sv, sol)) => {
+                        uv = sol;
+                        m.uniform_fallback = true;
+                        sv
+                    }
+                    None => {
+                        let flipped = tris.len();
+                        return Err(QuadError::Folded { chart, flipped });
+                    }
+                }
+            }
+        };
+        // Stretch reweighting (Yoshizawa, Belyaev and Seidel 2004): the harmonic map
+        // compresses protrusions, so they would get few grid lines. Dividing every edge
+        // weight by the geometric mean of its ends' L2 stretch spreads compressed regions;
+        // weights stay positive, so every step is still a Tutte map onto the convex domain.
+        let pos3: Vec<[f64; 3]> = m.global.iter().map(|&v| mesh.position(v)).collect();
+        let mut energy = stretch_energy(&pos3, tris, &uv).0;
+        for _ in 0..stretch_iterations {
+            let (_, sigma) = stretch_energy(&pos3, tris, &uv);
+            let Some(sigma) = sigma else { break };
+            let mut next = edges.clone();
+            for e in &mut next {
+                e.2 /= (sigma[e.0] * sigma[e.1]).sqrt();
+            }
+            // A step whose weights became numerically singular or that folds is dropped.
+            let Ok(Some((sv, sol))) = solve(&next) else {
+                break;
+            };
+            let e_new = stretch_energy(&pos3, tris, &sol).0;
+            if !(e_new < STRETCH_PROGRESS * energy) {
                 break;
             }
-            if uniform {
-                return Err(QuadError::Folded { chart, flipped });
+            energy = e_new;
+            uv = sol;
+            edges = next;
+            solver = sv;
+            m.stretch_steps += 1;
+        }
+        // The corners' basis functions: boundary data 1 at corner k, falling linearly (by
+        // arc length) to 0 at its neighbouring corners.
+        let hats: Vec<Vec<f64>> = (0..nc)
+            .map(|k| {
+                m.boundary_t
+                    .iter()
+                    .map(|&(i, t)| {
+                        if i == k {
+                            1.0 - t
+                        } else if (i + 1) % nc == k {
+                            t
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[f64]> = hats.iter().map(|h| h.as_slice()).collect();
+        let basis = solver.solve_many(&refs, None).map_err(err)?;
+        let mut phi = vec![0.0; (n - nb) * nc];
+        for v in nb..n {
+            for k in 0..nc {
+                phi[(v - nb) * nc + k] = basis[k][v];
             }
         }
-        debug_assert!(solved);
+        m.phi = phi;
     }
-    let areas: Vec<f64> = tris
-        .iter()
-        .map(|t| signed_area(uv[t[0]], uv[t[1]], uv[t[2]]))
-        .collect();
-    if let Some(flipped) = Some(areas.iter().filter(|&&a| !(a > 0.0)).count())
-        && flipped > 0
-    {
-        return Err(QuadError::Folded { chart, flipped });
-    }
-    let mean = areas.iter().sum::<f64>() / areas.len().max(1) as f64;
-    let min_area_ratio = areas.iter().cloned().fold(f64::INFINITY, f64::min) / mean;
-    // Rasterize the interior lattice.
-    let [w, h] = rect.size;
-    let (iw, ih) = (w.saturating_sub(1) as usize, h.saturating_sub(1) as usize);
-    let mut interior: Vec<[f64; 3]> = vec![[f64::NAN; 3]; iw * ih];
-    let mut found = vec![false; iw * ih];
-    let pos = |li: usize| mesh.position(global[li]);
-    let interp = |t: &[usize; 3], b: [f64; 3]| {
-        let (p0, p1, p2) = (pos(t[0]), pos(t[1]), pos(t[2]));
-        [
-            b[0] * p0[0] + b[1] * p1[0] + b[2] * p2[0],
-            b[0] * p0[1] + b[1] * p1[1] + b[2] * p2[1],
-            b[0] * p0[2] + b[1] * p1[2] + b[2] * p2[2],
-        ]
-    };
-    if iw > 0 && ih > 0 {
-        for (t, &area) in tris.iter().zip(&areas) {
-            let (a, b, c) = (uv[t[0]], uv[t[1]], uv[t[2]]);
-            let x0 = a[0].min(b[0]).min(c[0]).ceil().max(1.0);
-            let x1 = a[0].max(b[0]).max(c[0]).floor().min(iw as f64);
-            let y0 = a[1].min(b[1]).min(c[1]).ceil().max(1.0);
-            let y1 = a[1].max(b[1]).max(c[1]).floor().min(ih as f64);
-            if x0 > x1 || y0 > y1 {
-                continue;
-            }
-            let tol = -1e-12 * area.max(f64::MIN_POSITIVE);
-            for y in (y0 as usize)..=(y1 as usize) {
-                for x in (x0 as usize)..=(x1 as usize) {
-                    let idx = (y - 1) * iw + (x - 1);
-                    if found[idx] {
-                        continue;
-                    }
-                    let p = [x as f64, y as f64];
-                    let ba = signed_area(p, b, c);
-                    let bb = signed_area(a, p, c);
-                    let bc = signed_area(a, b, p);
-                    if ba >= tol && bb >= tol && bc >= tol {
-                        let s = ba.max(0.0) + bb.max(0.0) + bc.max(0.0);
-                        let bary = [ba.max(0.0) / s, bb.max(0.0) / s, bc.max(0.0) / s];
-                        interior[idx] = interp(t, bary);
-                        found[idx] = true;
-                    }
-                }
-            }
-        }
-        // Points the rasterization missed (only by rounding): the nearest triangle.
-        for idx in 0..found.len() {
-            if found[idx] {
-                continue;
-            }
-            let p = [(idx % iw + 1) as f64, (idx / iw + 1) as f64];
-            let mut best: Option<(f64, usize, [f64; 3])> = None;
-            for (ti, t) in tris.iter().enumerate() {
-                let (b, d) = nearest_bary(p, uv[t[0]], uv[t[1]], uv[t[2]]);
-                if best.is_none_or(|(bd, _, _)| d < bd) {
-                    best = Some((d, ti, b));
-                }
-            }
-            match best {
-                Some((d, ti, b)) if d < 1e-6 => interior[idx] = interp(&tris[ti], b),
-                _ => {
-                    return Err(QuadError::Layout(format!(
-                        "chart {chart}: grid point ({}, {}) lies outside its map",
-                        p[0], p[1]
-                    )));
-                }
-            }
-        }
-    }
-    Ok(ChartMap {
-        chart,
-        uniform_fallback,
-        interior,
-        min_area_ratio,
-    })
+    m.uv = uv;
+    Ok(m)
 }
 
 /// Barycentric coordinates of the point of triangle `abc` nearest to `p`, and the distance.

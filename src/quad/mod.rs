@@ -6,16 +6,21 @@
 //!   charts), their pairing inside each chart's rectangle, the chains of paired sides and one
 //!   subdivision count per chain.
 //! - [`map`]: the harmonic map of one chart onto its rectangle, guaranteed to be a bijection,
-//!   and the surface points of its interior grid points.
+//!   stretch-reweighted so protrusions are not compressed, and the surface points of its
+//!   interior grid points.
+//! - [`density`]: optional error-driven refinement of the chain counts.
 //! - [`extract`]: the conforming quad mesh (shared sides sampled once).
-//! - [`smooth`]: optional tangential relaxation reprojected onto the input surface.
+//! - [`smooth`]: repair of poorly shaped quads and optional tangential relaxation, both
+//!   reprojected onto the input surface.
 //! - [`quality`]: quad-mesh checks and statistics (topology, angles, scaled Jacobians).
 //!
 //! With no T-junctions, every side is paired with exactly one other side in each of its two
 //! charts, so sides fall into independent chains; one integer per chain (the rounded mean
-//! length over the target edge length, at least 1) is optimal and no integer program is
-//! needed.
+//! length over the target edge length, at least 1) is optimal for that target and no integer
+//! program is needed; [`density`] can move part of a quad budget to where it is measured to
+//! be needed.
 
+pub mod density;
 pub mod extract;
 pub mod map;
 pub mod quality;
@@ -63,7 +68,24 @@ pub struct QuadOptions {
     /// Repair poorly shaped quads by moving their non-corner vertices on the surface
     /// ([`smooth::untangle`]; default on).
     pub untangle: bool,
+    /// Steps of stretch reweighting of every chart map at most (default
+    /// [`DEFAULT_STRETCH_ITERATIONS`]; 0: plain harmonic maps).
+    pub stretch_iterations: usize,
+    /// Rounds of error-driven count refinement ([`density`]) when the density is a quad
+    /// count (default [`DEFAULT_REFINE_ROUNDS`]; 0: every chain gets its rounded mean length
+    /// over the edge length, as with [`Density::EdgeLength`]).
+    pub refine_rounds: usize,
 }
+
+/// Default [`QuadOptions::refine_rounds`].
+pub const DEFAULT_REFINE_ROUNDS: usize = 0;
+
+/// With count refinement, the share of the quad budget placed by the rounded mean lengths
+/// before the measured errors place the rest.
+pub const REFINE_START: f64 = 0.5;
+
+/// Default [`QuadOptions::stretch_iterations`].
+pub const DEFAULT_STRETCH_ITERATIONS: usize = 4;
 
 impl Default for QuadOptions {
     fn default() -> Self {
@@ -71,6 +93,8 @@ impl Default for QuadOptions {
             density: Density::default(),
             smooth: 0,
             untangle: true,
+            stretch_iterations: DEFAULT_STRETCH_ITERATIONS,
+            refine_rounds: DEFAULT_REFINE_ROUNDS,
         }
     }
 }
@@ -121,7 +145,7 @@ pub struct Quadrangulation {
     pub mesh: QuadMesh,
     /// Sides, chains, counts and every chart's rectangle.
     pub sides: SideLayout,
-    /// The edge length the counts were rounded against.
+    /// The edge length the counts were rounded against (with count refinement: before it).
     pub edge_length: f64,
     /// Charts whose map needed the uniform-weight fallback.
     pub uniform_fallbacks: usize,
@@ -139,32 +163,55 @@ pub struct Quadrangulation {
 pub fn quadrangulate(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulation, QuadError> {
     let t0 = Instant::now();
     let mut sides = SideLayout::new(layout)?;
-    let edge_length = match opts.density {
+    let (edge_length, target) = match opts.density {
         Density::EdgeLength(l) => {
             if !(l > 0.0 && l.is_finite()) {
                 return Err(QuadError::Option(format!(
                     "--edge-length {l} must be a positive number"
                 )));
             }
-            l
+            (l, None)
         }
         Density::Quads(n) => {
             if n == 0 {
                 return Err(QuadError::Option("--quads must be at least 1".into()));
             }
-            sides.edge_length_for(n as u64)
+            let n = n as u64;
+            if opts.refine_rounds > 0 {
+                let start = ((n as f64 * REFINE_START).round() as u64).max(1);
+                (sides.edge_length_for(start), Some(n))
+            } else {
+                (sides.edge_length_for(n), None)
+            }
         }
     };
     sides.set_counts(edge_length);
-    let total = sides.total_quads();
-    if total > MAX_QUADS {
-        return Err(QuadError::TooMany {
-            quads: total,
-            max: MAX_QUADS,
-        });
-    }
+    let check_total = |sides: &SideLayout| {
+        let total = sides.total_quads();
+        if total > MAX_QUADS {
+            Err(QuadError::TooMany {
+                quads: total,
+                max: MAX_QUADS,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    check_total(&sides)?;
     let prep = map::prepare(layout, &sides)?;
-    let maps = map::map_all(&prep, &sides)?;
+    let mut maps = map::map_all(&prep, &sides, opts.stretch_iterations)?;
+    if let Some(n) = target {
+        let start = sides.total_quads();
+        let rounds = opts.refine_rounds;
+        for k in 1..=rounds {
+            let goal = start + (n.saturating_sub(start) * k as u64) / rounds as u64;
+            let errors = density::chain_errors(&prep.mesh, &sides, &maps);
+            if density::refine(&mut sides, &errors, goal) {
+                check_total(&sides)?;
+                map::remap_all(&prep, &sides, &mut maps, opts.stretch_iterations)?;
+            }
+        }
+    }
     let uniform_fallbacks = maps.iter().filter(|m| m.uniform_fallback).count();
     let split_edges = prep.split_edges;
     let mut mesh = extract::extract(layout, &sides, &maps)?;

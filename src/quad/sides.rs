@@ -438,6 +438,15 @@ impl SideLayout {
         self.update_rects();
     }
 
+    /// Sets every chain's count (`counts[chain]`, raised to the chain's minimum) and updates
+    /// the rectangles.
+    pub fn set_chain_counts(&mut self, counts: &[u64]) {
+        for (c, &k) in self.chains.iter_mut().zip(counts) {
+            c.count = k.max(c.min_count).max(1);
+        }
+        self.update_rects();
+    }
+
     fn update_rects(&mut self) {
         let counts: Vec<u64> = self
             .sides
