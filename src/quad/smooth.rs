@@ -126,19 +126,82 @@ pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
     }
 }
 
+/// Candidate rounds per vertex and sweep of [`untangle`] at most.
+pub const UNTANGLE_STEPS: usize = 24;
+
 /// Sweeps of [`untangle`] at most.
 pub const UNTANGLE_SWEEPS: usize = 60;
 
-/// Repairs poorly shaped quads: every non-corner vertex of a quad whose smallest scaled
-/// Jacobian is below [`GOOD_JACOBIAN`] is moved, on the surface, to the best of a few
-/// candidate positions (the neighbours' mean, and steps along eight tangent directions,
-/// shrinking when nothing helps) if that raises the smallest scaled Jacobian of its quads.
-/// Quads that are already fine are never touched, so the grid of the chart maps is kept
-/// wherever it is good. Returns the number of vertices moved.
+/// What [`untangle`] maximizes per quad.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RepairMetric {
+    /// The smaller of the scaled Jacobians against the quad's own normal and against the
+    /// surface normals at its corners (summed): strict where the surface turns.
+    Reference,
+    /// The scaled Jacobian against the quad's own normal (what [`super::quality`] reports),
+    /// capped by the cosine between that normal and the surface's (so a quad cannot look
+    /// good by flipping over as a whole).
+    OwnNormal,
+}
+
+/// Repairs poorly shaped quads with [`untangle_with`]: under each [`RepairMetric`], and under
+/// each followed by the other, keeping the result with the largest smallest scaled Jacobian
+/// (against the quads' own normals, as reported; ties keep the earlier). Neither metric wins
+/// everywhere: the strict one refuses moves the other needs on gently curved parts, the
+/// other one can be too lenient where a quad spans a fold. Returns the number of vertices
+/// moved.
+pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
+    let raw = quads.clone();
+    let mut best: Option<(f64, QuadMesh)> = None;
+    for order in [
+        &[RepairMetric::Reference][..],
+        &[RepairMetric::OwnNormal],
+        &[RepairMetric::Reference, RepairMetric::OwnNormal],
+        &[RepairMetric::OwnNormal, RepairMetric::Reference],
+    ] {
+        let mut m = raw.clone();
+        for &metric in order {
+            untangle_with(&mut m, surface, chart_faces, metric);
+        }
+        let sj = min_scaled_jacobian(&m);
+        if best.as_ref().is_none_or(|(b, _)| sj > *b) {
+            best = Some((sj, m));
+        }
+    }
+    if let Some((_, m)) = best {
+        *quads = m;
+    }
+    (0..raw.positions.len())
+        .filter(|&v| raw.positions[v] != quads.positions[v])
+        .count()
+}
+
+/// Smallest [`quad_min_scaled_jacobian`] of a quad mesh (+∞ without quads).
+pub fn min_scaled_jacobian(quads: &QuadMesh) -> f64 {
+    quads
+        .quads
+        .iter()
+        .map(|q| quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Repairs poorly shaped quads: every non-corner vertex of a quad whose quality (`metric`)
+/// is below [`GOOD_JACOBIAN`] is moved, on the surface, to the best of a few candidate
+/// positions (the neighbours' mean, and steps along eight tangent directions, shrinking when
+/// nothing helps) if that raises the smallest quality of its quads (so the smallest quality
+/// of the whole mesh never falls). Only vertices of poor quads move, so the grid of the
+/// chart maps is kept wherever it is good; no vertex strays further from its grid position
+/// than 3 times its shortest incident edge or half its mean one. Returns the number of
+/// vertices moved.
 ///
 /// `chart_faces` are the surface faces of every chart: only the charts holding poor quads
 /// are searched for closest points (vertices move less than a few edges).
-pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
+pub fn untangle_with(
+    quads: &mut QuadMesh,
+    surface: &TriMesh,
+    chart_faces: &[Vec<FaceId>],
+    metric: RepairMetric,
+) -> usize {
     // Charts with a poor quad (own normal only: cheap, before any search structure).
     let mut poor: std::collections::BTreeSet<u32> = std::collections::BTreeSet::new();
     for (qi, q) in quads.quads.iter().enumerate() {
@@ -200,26 +263,52 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
     let quad_sj = |pos: &[[f64; 3]], qi: u32| {
         let q = quads.quads[qi as usize];
         let p = q.map(|i| pos[i as usize]);
-        scaled_jacobian_against(&p, reference[qi as usize]).min(quad_min_scaled_jacobian(&p))
+        let r = reference[qi as usize];
+        match metric {
+            RepairMetric::Reference => {
+                scaled_jacobian_against(&p, r).min(quad_min_scaled_jacobian(&p))
+            }
+            RepairMetric::OwnNormal => {
+                let mut nrm = [0.0; 3];
+                for i in 0..4 {
+                    nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
+                }
+                let agree = dot(nrm, r) / norm(nrm).max(f64::MIN_POSITIVE);
+                quad_min_scaled_jacobian(&p).min(agree)
+            }
+        }
     };
-    let local_min = |pos: &[[f64; 3]], v: usize| {
-        around[v]
-            .iter()
-            .map(|&qi| quad_sj(pos, qi))
-            .fold(f64::INFINITY, f64::min)
+    // The qualities of the quads around `v`.
+    let local = |pos: &[[f64; 3]], v: usize, out: &mut Vec<f64>| {
+        out.clear();
+        out.extend(around[v].iter().map(|&qi| quad_sj(pos, qi)));
+    };
+    // A move must raise the smallest quality around the vertex.
+    let better = |a: &[f64], b: &[f64]| {
+        let ma = a.iter().cloned().fold(f64::INFINITY, f64::min);
+        let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
+        ma > mb + 1e-3
     };
     let mut moved = std::collections::HashSet::new();
-    // No vertex strays more than 3 times its shortest incident edge from where the chart map put it.
+    // No vertex strays further from where the chart map put it than 3 times its shortest
+    // incident edge or half its mean one (slivers need room).
     let origin = quads.positions.clone();
     let reach: Vec<f64> = (0..n)
         .map(|v| {
-            let m = nbrs[v]
+            let lens: Vec<f64> = nbrs[v]
                 .iter()
                 .map(|&w| norm(sub(origin[w as usize], origin[v])))
-                .fold(f64::INFINITY, f64::min);
-            if m.is_finite() { 3.0 * m } else { 0.0 }
+                .collect();
+            let min = lens.iter().cloned().fold(f64::INFINITY, f64::min);
+            let mean = lens.iter().sum::<f64>() / lens.len().max(1) as f64;
+            if min.is_finite() {
+                (3.0 * min).max(0.5 * mean)
+            } else {
+                0.0
+            }
         })
         .collect();
+    let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
     for _ in 0..UNTANGLE_SWEEPS {
         let bad: Vec<usize> = {
             let mut b = std::collections::BTreeSet::new();
@@ -240,8 +329,8 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
         let mut improved = false;
         for &v in &bad {
             let p = quads.positions[v];
-            let mut best = local_min(&quads.positions, v);
-            if best >= GOOD_JACOBIAN {
+            local(&quads.positions, v, &mut best_q);
+            if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                 continue;
             }
             let Some(here) = bvh.closest(p) else {
@@ -271,7 +360,9 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
             c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
             let mut h = 0.3 * mean_edge;
             let mut cur = p;
-            while h > 0.01 * mean_edge {
+            let mut steps = 0;
+            while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
+                steps += 1;
                 let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
                 cands.push(c);
                 for k in 0..8 {
@@ -286,9 +377,9 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
                         continue;
                     }
                     quads.positions[v] = q.point;
-                    let m = local_min(&quads.positions, v);
-                    if m > best + 1e-3 {
-                        best = m;
+                    local(&quads.positions, v, &mut cand_q);
+                    if better(&cand_q, &best_q) {
+                        std::mem::swap(&mut best_q, &mut cand_q);
                         step_best = Some(q.point);
                     }
                 }
@@ -296,7 +387,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
                     Some(q) => {
                         cur = q;
                         quads.positions[v] = q;
-                        if best >= GOOD_JACOBIAN {
+                        if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                             break;
                         }
                     }
