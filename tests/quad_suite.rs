@@ -20,22 +20,21 @@ fn remesh(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::O
         .expect("run topchart")
 }
 
-/// Meshes where the default mesh still has a quad corner with scaled Jacobian <= 0 (measured
-/// 2026-12-13 after the ring split of caps: rocker-arm -0.26, twirl -0.04, kitten -0.56,
-/// hand -0.09). Causes: raw grid quads folded over thin parts or
-/// strongly distorted octagons that the greedy repair cannot untangle. Asserted > -0.9 only;
-/// every other mesh must be > 0. The issue's "min scaled Jacobian > 0" is NOT met on these
-/// (issue 5 stays open).
-const NONPOSITIVE_JACOBIAN: &[&str] = &[
-    "rocker-arm.obj",
-    "twirl.off",
-    "kitten.nf20k.off",
-    "hand_closed.obj",
-];
+/// Meshes where the default mesh still has a quad corner with scaled Jacobian <= 0. Measured
+/// 2026-12-13 after stretch-reweighted chart maps and the four-way repair: kitten -0.16 (chart
+/// 4, a 2 x 11 quad chart whose opposite sides measure 0.6 and 9.9 edge lengths: the shared
+/// count 2 leaves quads of ~2.8 edge lengths that fold where the chart widens). Asserted > -0.9
+/// only; every other mesh must be > 0 (twirl 0.006 and hand 0.002 pass by little). The issue's
+/// "min scaled Jacobian > 0" is NOT met on this one (issue 5 stays open).
+const NONPOSITIVE_JACOBIAN: &[&str] = &["kitten.nf20k.off"];
 
 /// Meshes where the default density (3000 quads) does not reach a Hausdorff distance under 1%
-/// of the diagonal (harmonic maps compress handles and thin parts, and one integer count per
-/// chain of sides undersamples them). Asserted < 10% only (issue 5 stays open).
+/// of the diagonal (measured 2026-12-13: rocker 4.5%, twirl 2.2%, fertility 7.8%, kitten 3.0%,
+/// hand 1.07%, horse 3.2%, armadillo 4.3%, bob 1.4%, eightsim 1.8%). One integer count per
+/// chain of sides undersamples long sides paired with short ones (cap charts shaped like kites,
+/// chains mixing lengths 0.5 and 15 edge lengths); `--refine-rounds` places part of the budget
+/// by a measured error instead but is not better everywhere. Asserted < 10% only (issue 5 stays
+/// open).
 const COARSE_AT_DEFAULT: &[&str] = &[
     "rocker-arm.obj",
     "twirl.off",
@@ -146,6 +145,30 @@ fn remesh_options_and_errors() {
         serde_json::from_str(&std::fs::read_to_string(out.join("layout.json")).unwrap()).unwrap();
     assert_eq!(layout["parameters"]["edge_length"], 0.2);
     assert!(layout["timings_s"]["quad"].as_f64().unwrap() >= 0.0);
+    // Plain harmonic maps and error-driven counts are valid too; refined counts stay within
+    // the budget.
+    let out = dir.join("refine");
+    let r = remesh(
+        "builtin:torus",
+        &out,
+        &[
+            "--quads",
+            "800",
+            "--refine-rounds",
+            "3",
+            "--stretch-steps",
+            "0",
+            "--json",
+        ],
+    );
+    assert_ok(&r, "refine");
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let got = v["quads"].as_u64().unwrap();
+    assert!(
+        (720..=800).contains(&got),
+        "--refine-rounds gave {got} quads"
+    );
+    quad_check::check_quads(&out, "builtin:torus").unwrap();
     // The raw grid (no repair) is still a valid mesh.
     let out = dir.join("raw");
     assert_ok(&remesh("builtin:torus", &out, &["--no-repair"]), "raw");
@@ -206,6 +229,43 @@ fn plyfile_reads_quads_ply() {
             eprintln!("skipping: python3/plyfile unavailable");
         }
     }
+}
+
+/// Library-level: the chart maps stored as corner basis functions give, after a change of the
+/// counts, the same grid points as mapping again at the new counts (plain harmonic maps; with
+/// stretch reweighting the weights are chosen at the first counts).
+#[test]
+fn remapped_charts_match_fresh_maps() {
+    use topchart::quad::{SideLayout, map};
+    let m = mesh("eight.off");
+    let topo = topchart::pipeline::topology(&m, &Default::default()).unwrap();
+    let layout = topchart::chart::build_layout(&m, &topo, &Default::default()).unwrap();
+    let mut sides = SideLayout::new(&layout).unwrap();
+    let l = sides.edge_length_for(800);
+    sides.set_counts(l);
+    let prep = map::prepare(&layout, &sides).unwrap();
+    let mut maps = map::map_all(&prep, &sides, 0).unwrap();
+    sides.set_counts(0.6 * l);
+    map::remap_all(&prep, &sides, &mut maps, 0).unwrap();
+    let mut fresh_sides = sides.clone();
+    fresh_sides.set_counts(0.6 * l);
+    let fresh = map::map_all(&prep, &fresh_sides, 0).unwrap();
+    let mut worst: f64 = 0.0;
+    for (a, b) in maps.iter().zip(&fresh) {
+        assert_eq!(a.interior.len(), b.interior.len());
+        for (p, q) in a.interior.iter().zip(&b.interior) {
+            for k in 0..3 {
+                worst = worst.max((p[k] - q[k]).abs());
+            }
+        }
+    }
+    // Harmonic maps are linear in the boundary data: equal up to rounding.
+    let (lo, hi) = m.bounding_box();
+    let diag = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+    assert!(
+        worst < 1e-9 * diag,
+        "remapped grid points differ by {worst}"
+    );
 }
 
 /// Library-level: every pair of opposite sides gets the same count, and sides shared by two
