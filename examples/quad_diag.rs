@@ -328,6 +328,21 @@ pub fn stage_times(layout: &topchart::chart::Layout, stretch: usize) -> Vec<(&'s
     let t = Instant::now();
     let mut m = topchart::quad::extract::extract(layout, &sides, &maps).expect("extract");
     out.push(("extract", t.elapsed().as_secs_f64()));
+    for (name, metric) in [
+        (
+            "untangle_reference",
+            topchart::quad::smooth::RepairMetric::Reference,
+        ),
+        (
+            "untangle_own",
+            topchart::quad::smooth::RepairMetric::OwnNormal,
+        ),
+    ] {
+        let mut c = m.clone();
+        let t = Instant::now();
+        topchart::quad::smooth::untangle_with(&mut c, &prep.mesh, &prep.faces, metric);
+        out.push((name, t.elapsed().as_secs_f64()));
+    }
     let t = Instant::now();
     topchart::quad::smooth::untangle(&mut m, &prep.mesh, &prep.faces);
     out.push(("untangle", t.elapsed().as_secs_f64()));

@@ -21,16 +21,16 @@ fn remesh(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::O
 }
 
 /// Meshes where the default mesh still has a quad corner with scaled Jacobian <= 0. Measured
-/// 2026-12-13 after stretch-reweighted chart maps and the four-way repair: kitten -0.16 (chart
+/// 2026-12-13 after stretch-reweighted chart maps and the four-way repair: kitten -0.20 (chart
 /// 4, a 2 x 11 quad chart whose opposite sides measure 0.6 and 9.9 edge lengths: the shared
 /// count 2 leaves quads of ~2.8 edge lengths that fold where the chart widens). Asserted > -0.9
-/// only; every other mesh must be > 0 (twirl 0.006 and hand 0.002 pass by little). The issue's
+/// only; every other mesh must be > 0 (hand passes by little: 0.012). The issue's
 /// "min scaled Jacobian > 0" is NOT met on this one (issue 5 stays open).
 const NONPOSITIVE_JACOBIAN: &[&str] = &["kitten.nf20k.off"];
 
 /// Meshes where the default density (3000 quads) does not reach a Hausdorff distance under 1%
-/// of the diagonal (measured 2026-12-13: rocker 4.5%, twirl 2.2%, fertility 7.8%, kitten 3.0%,
-/// hand 1.07%, horse 3.2%, armadillo 4.3%, bob 1.4%, eightsim 1.8%). One integer count per
+/// of the diagonal (measured 2026-12-13: rocker 3.6%, twirl 2.1%, fertility 7.8%, kitten 3.0%,
+/// horse 3.2%, armadillo 4.3%, bob 1.4%, eightsim 1.8%; hand passes at 0.95%). One integer count per
 /// chain of sides undersamples long sides paired with short ones (cap charts shaped like kites,
 /// chains mixing lengths 0.5 and 15 edge lengths); `--refine-rounds` places part of the budget
 /// by a measured error instead but is not better everywhere. Asserted < 10% only (issue 5 stays
@@ -40,7 +40,6 @@ const COARSE_AT_DEFAULT: &[&str] = &[
     "twirl.off",
     "fertility.off",
     "kitten.nf20k.off",
-    "hand_closed.obj",
     "horse.ply",
     "armadillo.obj",
     "bob_small.ply",

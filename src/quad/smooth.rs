@@ -130,7 +130,7 @@ pub fn smooth(quads: &mut QuadMesh, surface: &TriMesh, steps: usize) {
 pub const UNTANGLE_STEPS: usize = 24;
 
 /// Sweeps of [`untangle`] at most.
-pub const UNTANGLE_SWEEPS: usize = 60;
+pub const UNTANGLE_SWEEPS: usize = 20;
 
 /// What [`untangle`] maximizes per quad.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,18 +151,24 @@ pub enum RepairMetric {
 /// other one can be too lenient where a quad spans a fold. Returns the number of vertices
 /// moved.
 pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
+    let Some(ctx) = Repair::new(quads, surface, chart_faces) else {
+        return 0;
+    };
     let raw = quads.clone();
-    let mut best: Option<(f64, QuadMesh)> = None;
-    for order in [
-        &[RepairMetric::Reference][..],
-        &[RepairMetric::OwnNormal],
-        &[RepairMetric::Reference, RepairMetric::OwnNormal],
-        &[RepairMetric::OwnNormal, RepairMetric::Reference],
-    ] {
+    // The two sequences are independent: run them side by side.
+    let sequence = |first: RepairMetric, second: RepairMetric| {
         let mut m = raw.clone();
-        for &metric in order {
-            untangle_with(&mut m, surface, chart_faces, metric);
-        }
+        ctx.run(&mut m, first);
+        let one = m.clone();
+        ctx.run(&mut m, second);
+        [one, m]
+    };
+    let (a, b) = rayon::join(
+        || sequence(RepairMetric::Reference, RepairMetric::OwnNormal),
+        || sequence(RepairMetric::OwnNormal, RepairMetric::Reference),
+    );
+    let mut best: Option<(f64, QuadMesh)> = None;
+    for m in a.into_iter().chain(b) {
         let sj = min_scaled_jacobian(&m);
         if best.as_ref().is_none_or(|(b, _)| sj > *b) {
             best = Some((sj, m));
@@ -202,210 +208,273 @@ pub fn untangle_with(
     chart_faces: &[Vec<FaceId>],
     metric: RepairMetric,
 ) -> usize {
-    // Charts with a poor quad (own normal only: cheap, before any search structure).
-    let mut poor: std::collections::BTreeSet<u32> = std::collections::BTreeSet::new();
-    for (qi, q) in quads.quads.iter().enumerate() {
-        if quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])) < 2.0 * GOOD_JACOBIAN {
-            poor.insert(quads.chart[qi]);
-        }
+    match Repair::new(quads, surface, chart_faces) {
+        Some(ctx) => ctx.run(quads, metric),
+        None => 0,
     }
-    if poor.is_empty() {
-        return 0;
-    }
-    // Their neighbours too: a vertex on a side belongs to two charts.
-    let mut near = poor.clone();
-    let mut side_charts: std::collections::HashMap<u32, Vec<u32>> = Default::default();
-    for (qi, q) in quads.quads.iter().enumerate() {
-        for &v in q {
-            if quads.kind[v as usize] != VertexKind::Interior {
-                side_charts.entry(v).or_default().push(quads.chart[qi]);
+}
+
+/// What every repair run of one quad mesh shares: the surface of the charts holding poor
+/// quads (closest points), adjacency, the reference normals and how far vertices may move.
+struct Repair {
+    bvh: Bvh,
+    normals: Vec<[f64; 3]>,
+    nbrs: Vec<Vec<u32>>,
+    around: Vec<Vec<u32>>,
+    /// Surface normals at the corners of every quad (in a chart near a poor quad), summed.
+    reference: Vec<[f64; 3]>,
+    origin: Vec<[f64; 3]>,
+    reach: Vec<f64>,
+}
+
+impl Repair {
+    /// `None` if no quad is poor.
+    fn new(quads: &QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> Option<Self> {
+        // Charts with a poor quad (own normal only: cheap, before any search structure).
+        let mut poor: std::collections::BTreeSet<u32> = std::collections::BTreeSet::new();
+        for (qi, q) in quads.quads.iter().enumerate() {
+            if quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize]))
+                < 2.0 * GOOD_JACOBIAN
+            {
+                poor.insert(quads.chart[qi]);
             }
         }
-    }
-    for cs in side_charts.values() {
-        if cs.iter().any(|c| poor.contains(c)) {
-            near.extend(cs.iter().copied());
+        if poor.is_empty() {
+            return None;
         }
-    }
-    let faces: Vec<[u32; 3]> = near
-        .iter()
-        .filter_map(|&c| chart_faces.get(c as usize))
-        .flatten()
-        .map(|&f| surface.face_vertices(f).map(|v| v.0))
-        .collect();
-    let bvh = Bvh::new(surface.positions(), &faces);
-    let normals: Vec<[f64; 3]> = faces
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| surface.position(crate::mesh::VertexId(i)));
-            let n = cross(sub(b, a), sub(c, a));
-            scale(n, 1.0 / norm(n).max(f64::MIN_POSITIVE))
-        })
-        .collect();
-    let n = quads.positions.len();
-    let (nbrs, around) = adjacency(quads);
-    // Reference normal of every quad: the surface normals at its corners, summed. Measuring
-    // the Jacobians against it (not against the quad's own normal) rejects moves that would
-    // flip a whole quad over.
-    let reference: Vec<[f64; 3]> = quads
-        .quads
-        .iter()
-        .map(|q| {
-            let mut r = [0.0; 3];
-            for &i in q {
-                if let Some(c) = bvh.closest(quads.positions[i as usize]) {
-                    r = add(r, normals[c.triangle]);
+        // Their neighbours too: a vertex on a side belongs to two charts.
+        let mut near = poor.clone();
+        let mut side_charts: std::collections::HashMap<u32, Vec<u32>> = Default::default();
+        for (qi, q) in quads.quads.iter().enumerate() {
+            for &v in q {
+                if quads.kind[v as usize] != VertexKind::Interior {
+                    side_charts.entry(v).or_default().push(quads.chart[qi]);
                 }
             }
-            scale(r, 1.0 / norm(r).max(f64::MIN_POSITIVE))
-        })
-        .collect();
-    let quad_sj = |pos: &[[f64; 3]], qi: u32| {
-        let q = quads.quads[qi as usize];
-        let p = q.map(|i| pos[i as usize]);
-        let r = reference[qi as usize];
-        match metric {
-            RepairMetric::Reference => {
-                scaled_jacobian_against(&p, r).min(quad_min_scaled_jacobian(&p))
-            }
-            RepairMetric::OwnNormal => {
-                let mut nrm = [0.0; 3];
-                for i in 0..4 {
-                    nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
-                }
-                let agree = dot(nrm, r) / norm(nrm).max(f64::MIN_POSITIVE);
-                quad_min_scaled_jacobian(&p).min(agree)
+        }
+        for cs in side_charts.values() {
+            if cs.iter().any(|c| poor.contains(c)) {
+                near.extend(cs.iter().copied());
             }
         }
-    };
-    // The qualities of the quads around `v`.
-    let local = |pos: &[[f64; 3]], v: usize, out: &mut Vec<f64>| {
-        out.clear();
-        out.extend(around[v].iter().map(|&qi| quad_sj(pos, qi)));
-    };
-    // A move must raise the smallest quality around the vertex.
-    let better = |a: &[f64], b: &[f64]| {
-        let ma = a.iter().cloned().fold(f64::INFINITY, f64::min);
-        let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
-        ma > mb + 1e-3
-    };
-    let mut moved = std::collections::HashSet::new();
-    // No vertex strays further from where the chart map put it than 3 times its shortest
-    // incident edge or half its mean one (slivers need room).
-    let origin = quads.positions.clone();
-    let reach: Vec<f64> = (0..n)
-        .map(|v| {
-            let lens: Vec<f64> = nbrs[v]
-                .iter()
-                .map(|&w| norm(sub(origin[w as usize], origin[v])))
-                .collect();
-            let min = lens.iter().cloned().fold(f64::INFINITY, f64::min);
-            let mean = lens.iter().sum::<f64>() / lens.len().max(1) as f64;
-            if min.is_finite() {
-                (3.0 * min).max(0.5 * mean)
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
-    for _ in 0..UNTANGLE_SWEEPS {
-        let bad: Vec<usize> = {
-            let mut b = std::collections::BTreeSet::new();
-            for qi in 0..quads.quads.len() as u32 {
-                if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
-                    for &v in &quads.quads[qi as usize] {
-                        if quads.kind[v as usize] != VertexKind::Node {
-                            b.insert(v as usize);
+        let faces: Vec<[u32; 3]> = near
+            .iter()
+            .filter_map(|&c| chart_faces.get(c as usize))
+            .flatten()
+            .map(|&f| surface.face_vertices(f).map(|v| v.0))
+            .collect();
+        let bvh = Bvh::new(surface.positions(), &faces);
+        let normals: Vec<[f64; 3]> = faces
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| surface.position(crate::mesh::VertexId(i)));
+                let n = cross(sub(b, a), sub(c, a));
+                scale(n, 1.0 / norm(n).max(f64::MIN_POSITIVE))
+            })
+            .collect();
+        let n = quads.positions.len();
+        let (nbrs, around) = adjacency(quads);
+        // Reference normal of every quad: the surface normals at its corners, summed.
+        // Measuring against it (not only against the quad's own normal) rejects moves that
+        // would flip a whole quad over. Only quads of the near charts are ever measured.
+        let reference: Vec<[f64; 3]> = quads
+            .quads
+            .iter()
+            .zip(&quads.chart)
+            .map(|(q, c)| {
+                let mut r = [0.0; 3];
+                if near.contains(c) {
+                    for &i in q {
+                        if let Some(c) = bvh.closest(quads.positions[i as usize]) {
+                            r = add(r, normals[c.triangle]);
                         }
                     }
                 }
+                scale(r, 1.0 / norm(r).max(f64::MIN_POSITIVE))
+            })
+            .collect();
+        // No vertex strays further from where the chart map put it than 3 times its shortest
+        // incident edge or half its mean one (slivers need room).
+        let origin = quads.positions.clone();
+        let reach: Vec<f64> = (0..n)
+            .map(|v| {
+                let lens: Vec<f64> = nbrs[v]
+                    .iter()
+                    .map(|&w| norm(sub(origin[w as usize], origin[v])))
+                    .collect();
+                let min = lens.iter().cloned().fold(f64::INFINITY, f64::min);
+                let mean = lens.iter().sum::<f64>() / lens.len().max(1) as f64;
+                if min.is_finite() {
+                    (3.0 * min).max(0.5 * mean)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Some(Self {
+            bvh,
+            normals,
+            nbrs,
+            around,
+            reference,
+            origin,
+            reach,
+        })
+    }
+
+    /// One repair run under `metric`; returns the number of vertices moved.
+    fn run(&self, quads: &mut QuadMesh, metric: RepairMetric) -> usize {
+        let Self {
+            bvh,
+            normals,
+            nbrs,
+            around,
+            reference,
+            origin,
+            reach,
+        } = self;
+        let quad_sj = |pos: &[[f64; 3]], qi: u32| {
+            let q = quads.quads[qi as usize];
+            let p = q.map(|i| pos[i as usize]);
+            let r = reference[qi as usize];
+            match metric {
+                RepairMetric::Reference => {
+                    scaled_jacobian_against(&p, r).min(quad_min_scaled_jacobian(&p))
+                }
+                RepairMetric::OwnNormal => {
+                    let mut nrm = [0.0; 3];
+                    for i in 0..4 {
+                        nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
+                    }
+                    let agree = dot(nrm, r) / norm(nrm).max(f64::MIN_POSITIVE);
+                    quad_min_scaled_jacobian(&p).min(agree)
+                }
             }
-            b.into_iter().collect()
         };
-        if bad.is_empty() {
-            break;
-        }
-        let mut improved = false;
-        for &v in &bad {
-            let p = quads.positions[v];
-            local(&quads.positions, v, &mut best_q);
-            if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
-                continue;
-            }
-            let Some(here) = bvh.closest(p) else {
-                return moved.len();
-            };
-            let nrm = normals[here.triangle];
-            // Tangent basis.
-            let a = if nrm[0].abs() < 0.9 {
-                [1.0, 0.0, 0.0]
-            } else {
-                [0.0, 1.0, 0.0]
-            };
-            let t1 = {
-                let c = cross(nrm, a);
-                scale(c, 1.0 / norm(c).max(f64::MIN_POSITIVE))
-            };
-            let t2 = cross(nrm, t1);
-            let mean_edge = nbrs[v]
-                .iter()
-                .map(|&w| norm(sub(quads.positions[w as usize], p)))
-                .sum::<f64>()
-                / nbrs[v].len().max(1) as f64;
-            let mut c = [0.0; 3];
-            for &w in &nbrs[v] {
-                c = add(c, quads.positions[w as usize]);
-            }
-            c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
-            let mut h = 0.3 * mean_edge;
-            let mut cur = p;
-            let mut steps = 0;
-            while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
-                steps += 1;
-                let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
-                cands.push(c);
-                for k in 0..8 {
-                    let ang = std::f64::consts::TAU * k as f64 / 8.0;
-                    let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
-                    cands.push(add(cur, d));
-                }
-                let mut step_best: Option<[f64; 3]> = None;
-                for cand in cands {
-                    let Some(q) = bvh.closest(cand) else { continue };
-                    if norm(sub(q.point, origin[v])) > reach[v] {
-                        continue;
-                    }
-                    quads.positions[v] = q.point;
-                    local(&quads.positions, v, &mut cand_q);
-                    if better(&cand_q, &best_q) {
-                        std::mem::swap(&mut best_q, &mut cand_q);
-                        step_best = Some(q.point);
-                    }
-                }
-                match step_best {
-                    Some(q) => {
-                        cur = q;
-                        quads.positions[v] = q;
-                        if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
-                            break;
+        // The qualities of the quads around `v`.
+        let local = |pos: &[[f64; 3]], v: usize, out: &mut Vec<f64>| {
+            out.clear();
+            out.extend(around[v].iter().map(|&qi| quad_sj(pos, qi)));
+        };
+        // A move must raise the smallest quality around the vertex.
+        let better = |a: &[f64], b: &[f64]| {
+            let ma = a.iter().cloned().fold(f64::INFINITY, f64::min);
+            let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
+            ma > mb + 1e-3
+        };
+        let mut moved = std::collections::HashSet::new();
+        let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
+        // A vertex whose search failed stays settled until a vertex of its quads moves: the
+        // search is deterministic, so trying again would fail the same way.
+        let mut settled = vec![false; quads.positions.len()];
+        for _ in 0..UNTANGLE_SWEEPS {
+            let bad: Vec<usize> = {
+                let mut b = std::collections::BTreeSet::new();
+                for qi in 0..quads.quads.len() as u32 {
+                    if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
+                        for &v in &quads.quads[qi as usize] {
+                            if quads.kind[v as usize] != VertexKind::Node {
+                                b.insert(v as usize);
+                            }
                         }
                     }
-                    None => {
-                        quads.positions[v] = cur;
-                        h *= 0.5;
+                }
+                b.into_iter().collect()
+            };
+            if bad.is_empty() {
+                break;
+            }
+            let mut improved = false;
+            for &v in &bad {
+                if settled[v] {
+                    continue;
+                }
+                let p = quads.positions[v];
+                local(&quads.positions, v, &mut best_q);
+                if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
+                    continue;
+                }
+                let Some(here) = bvh.closest(p) else {
+                    return moved.len();
+                };
+                let nrm = normals[here.triangle];
+                // Tangent basis.
+                let a = if nrm[0].abs() < 0.9 {
+                    [1.0, 0.0, 0.0]
+                } else {
+                    [0.0, 1.0, 0.0]
+                };
+                let t1 = {
+                    let c = cross(nrm, a);
+                    scale(c, 1.0 / norm(c).max(f64::MIN_POSITIVE))
+                };
+                let t2 = cross(nrm, t1);
+                let mean_edge = nbrs[v]
+                    .iter()
+                    .map(|&w| norm(sub(quads.positions[w as usize], p)))
+                    .sum::<f64>()
+                    / nbrs[v].len().max(1) as f64;
+                let mut c = [0.0; 3];
+                for &w in &nbrs[v] {
+                    c = add(c, quads.positions[w as usize]);
+                }
+                c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
+                let mut h = 0.3 * mean_edge;
+                let mut cur = p;
+                let mut steps = 0;
+                while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
+                    steps += 1;
+                    let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
+                    cands.push(c);
+                    for k in 0..8 {
+                        let ang = std::f64::consts::TAU * k as f64 / 8.0;
+                        let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
+                        cands.push(add(cur, d));
+                    }
+                    let mut step_best: Option<[f64; 3]> = None;
+                    for cand in cands {
+                        let Some(q) = bvh.closest(cand) else { continue };
+                        if norm(sub(q.point, origin[v])) > reach[v] {
+                            continue;
+                        }
+                        quads.positions[v] = q.point;
+                        local(&quads.positions, v, &mut cand_q);
+                        if better(&cand_q, &best_q) {
+                            std::mem::swap(&mut best_q, &mut cand_q);
+                            step_best = Some(q.point);
+                        }
+                    }
+                    match step_best {
+                        Some(q) => {
+                            cur = q;
+                            quads.positions[v] = q;
+                            if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
+                                break;
+                            }
+                        }
+                        None => {
+                            quads.positions[v] = cur;
+                            h *= 0.5;
+                        }
                     }
                 }
+                quads.positions[v] = cur;
+                if cur == p {
+                    settled[v] = true;
+                } else {
+                    for &qi in &around[v] {
+                        for &w in &quads.quads[qi as usize] {
+                            settled[w as usize] = false;
+                        }
+                    }
+                    improved = true;
+                    moved.insert(v);
+                }
             }
-            quads.positions[v] = cur;
-            if cur != p {
-                improved = true;
-                moved.insert(v);
+            if !improved {
+                break;
             }
         }
-        if !improved {
-            break;
-        }
+        moved.len()
     }
-    moved.len()
 }
