@@ -20,16 +20,8 @@ fn remesh(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::O
         .expect("run topchart")
 }
 
-/// Meshes where the default mesh still has a quad corner with scaled Jacobian <= 0. Measured
-/// 2026-12-13 after stretch-reweighted chart maps and the four-way repair: kitten -0.20 (chart
-/// 4, a 2 x 11 quad chart whose opposite sides measure 0.6 and 9.9 edge lengths: the shared
-/// count 2 leaves quads of ~2.8 edge lengths that fold where the chart widens). Asserted > -0.9
-/// only; every other mesh must be > 0 (hand passes by little: 0.012). The issue's
-/// "min scaled Jacobian > 0" is NOT met on this one (issue 5 stays open).
-const NONPOSITIVE_JACOBIAN: &[&str] = &["kitten.nf20k.off"];
-
 /// Meshes where the default density (3000 quads) does not reach a Hausdorff distance under 1%
-/// of the diagonal (measured 2026-12-13: rocker 3.6%, twirl 2.1%, fertility 7.8%, kitten 3.0%,
+/// of the diagonal (measured 2026-12-13: rocker 3.6%, twirl 2.1%, fertility 7.8%, kitten 1.9%,
 /// horse 3.2%, armadillo 4.3%, bob 1.4%, eightsim 1.8%; hand passes at 0.95%). One integer count per
 /// chain of sides undersamples long sides paired with short ones (cap charts shaped like kites,
 /// chains mixing lengths 0.5 and 15 edge lengths); `--refine-rounds` places part of the budget
@@ -84,11 +76,9 @@ fn remesh_every_good_mesh_passes_the_quad_checker() {
                         g.file, rep.hausdorff
                     ));
                 }
-                let floor = if NONPOSITIVE_JACOBIAN.contains(&g.file) {
-                    -0.9
-                } else {
-                    0.0
-                };
+                // Every mesh: no inverted quad (measured 2026-12-13 after the chart-robust
+                // layouts and stretch-reweighted maps: smallest 0.012 on kitten and hand).
+                let floor = 0.0;
                 if rep.min_scaled_jacobian.is_nan() || rep.min_scaled_jacobian <= floor {
                     failures.push(format!(
                         "{}: min scaled Jacobian {:.4}",
