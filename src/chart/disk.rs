@@ -435,6 +435,20 @@ impl DiskMap {
         }
     }
 
+    /// [`DiskMap::block`] for every vertex of the region in the set `curve_vertices` (global
+    /// ids), going over the smaller of the region and the set.
+    pub fn block_curves(&mut self, curve_vertices: &HashSet<u32>) {
+        if curve_vertices.len() <= self.to_global.len() {
+            self.block(curve_vertices.iter().map(|&v| VertexId(v)));
+        } else {
+            for (l, v) in self.to_global.iter().enumerate() {
+                if curve_vertices.contains(&v.0) {
+                    self.blocked.insert(l as u32);
+                }
+            }
+        }
+    }
+
     /// The chord from global vertex `a` to global vertex `b` as surface points of the global
     /// mesh (consecutive points share a face), both ends included.
     pub fn chord(

@@ -1227,19 +1227,19 @@ fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]
 
 /// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at
 /// its ends; extends `uv` to the vertices it made.
+#[allow(clippy::too_many_arguments)]
 fn embed_cap_chord(
     b: &mut Builder,
     center: VertexId,
-    c: usize,
     uv: &mut HashMap<u32, [f64; 2]>,
     a: VertexId,
     z: VertexId,
     cone: Option<super::disk::Cone>,
+    faces: &mut CapFaces,
 ) -> Result<(), LayoutError> {
-    let faces = cap_faces(b, center, c);
-    let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces, uv)
+    let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces.faces, uv)
         .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-    map.block(b.curves.vertices.iter().map(|&v| VertexId(v)));
+    map.block_curves(&b.curves.vertices);
     map.set_cone(cone);
     let line = if cone.is_some() {
         map.chord(&b.mesh, a, z)
@@ -1252,12 +1252,13 @@ fn embed_cap_chord(
     let exact = EmbedOptions { snap: 0.0 };
     let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &line, &exact)?;
     super::disk::DiskMap::extend_uv(&b.mesh, &b.mesh.edge_split_log()[mark..], uv);
-    let before = b.curves.vertices.clone();
+    faces.update(&b.mesh);
     b.curves.sync(&b.mesh);
-    // Interior vertices of the chord must be new and must not have split another curve.
+    // Interior vertices of the chord must be new and must not have split another curve
+    // (syncing only adds vertices, so the synced set holds the earlier one).
     if let Some(&v) = chain[1..chain.len().saturating_sub(1)]
         .iter()
-        .find(|v| before.contains(&v.0) || b.curves.vertices.contains(&v.0))
+        .find(|v| b.curves.vertices.contains(&v.0))
     {
         return Err(fail(format!(
             "cap of vertex {center}: chord {a}–{z} touches another curve at {v}"
@@ -1274,12 +1275,11 @@ type CapMap = (HashMap<u32, [f64; 2]>, [f64; 2], Vec<[f64; 2]>);
 fn centred_cap_map(
     b: &Builder,
     center: VertexId,
-    c: usize,
+    faces: &CapFaces,
     corners: &[VertexId],
     targets: &[VertexId],
 ) -> Result<CapMap, LayoutError> {
-    let faces = cap_faces(b, center, c);
-    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
+    let map = super::disk::DiskMap::centred(&b.mesh, &faces.faces, center, corners)
         .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
     let apex = map
         .uv_of(center)
@@ -1302,7 +1302,8 @@ fn split_cap_ring(
     rho: f64,
 ) -> Result<(), LayoutError> {
     let n = corners.len();
-    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, corners)?;
+    let mut faces = CapFaces::new(b, center, c);
+    let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, corners)?;
     // The ring must be convex around the extremum: consecutive ring points less than half a
     // turn apart as seen from it. Ring points start on their corners' rays and are spread
     // towards equal angles as far as needed (corners of a cap often come in close pairs, a
@@ -1405,19 +1406,29 @@ fn split_cap_ring(
         })?;
     let mut ring = Vec::with_capacity(n);
     for (&p, &q) in corners.iter().zip(&towards(&beta)) {
-        let faces = cap_faces(b, center, c);
-        let r = insert_ring_point(&mut b.mesh, &faces, &mut uv, apex, q, rho).ok_or_else(|| {
-            fail(format!(
-                "cap of vertex {center}: no room for a ring point towards corner {p}"
-            ))
-        })?;
+        let r = insert_ring_point(&mut b.mesh, &faces.faces, &mut uv, apex, q, rho).ok_or_else(
+            || {
+                fail(format!(
+                    "cap of vertex {center}: no room for a ring point towards corner {p}"
+                ))
+            },
+        )?;
+        faces.update(&b.mesh);
         ring.push(r);
     }
     for i in 0..n {
-        embed_cap_chord(b, center, c, &mut uv, ring[i], corners[i], None)?;
+        embed_cap_chord(b, center, &mut uv, ring[i], corners[i], None, &mut faces)?;
     }
     for i in 0..n {
-        embed_cap_chord(b, center, c, &mut uv, ring[i], ring[(i + 1) % n], None)?;
+        embed_cap_chord(
+            b,
+            center,
+            &mut uv,
+            ring[i],
+            ring[(i + 1) % n],
+            None,
+            &mut faces,
+        )?;
     }
     if n >= 6 {
         // Chords from the extremum crowd around it: each may snap to vertices, but only
@@ -1429,7 +1440,7 @@ fn split_cap_ring(
             .collect();
         let cones = super::disk::chord_cones(apex, &ends);
         for (k, &r) in spokes.iter().enumerate() {
-            embed_cap_chord(b, center, c, &mut uv, center, r, Some(cones[k]))?;
+            embed_cap_chord(b, center, &mut uv, center, r, Some(cones[k]), &mut faces)?;
         }
     }
     // Exact chords may pass very close to vertices: no sliver below the layout's limit.
@@ -1437,9 +1448,10 @@ fn split_cap_ring(
     let diag2 = (0..3)
         .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
         .sum::<f64>();
-    if let Some(f) = cap_faces(b, center, c)
-        .into_iter()
-        .find(|&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
+    if let Some(&f) = faces
+        .faces
+        .iter()
+        .find(|&&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
     {
         return Err(fail(format!(
             "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
@@ -1457,10 +1469,11 @@ fn split_cap_spokes(
     corners: &[VertexId],
 ) -> Result<(), LayoutError> {
     let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
-    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, &spokes)?;
+    let mut faces = CapFaces::new(b, center, c);
+    let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, &spokes)?;
     let cones = super::disk::chord_cones(apex, &targets);
     for (i, &p) in spokes.iter().enumerate() {
-        embed_cap_chord(b, center, c, &mut uv, center, p, Some(cones[i]))?;
+        embed_cap_chord(b, center, &mut uv, center, p, Some(cones[i]), &mut faces)?;
     }
     Ok(())
 }
@@ -1541,6 +1554,34 @@ fn insert_ring_point(
     let v = mesh.split_face(f, [w[0] / s, w[1] / s, w[2] / s]).ok()?;
     uv.insert(v.0, q);
     Some(v)
+}
+
+/// The faces of a cap (sorted by id), kept up to date across its splits without a new flood
+/// fill: every split inside the cap (ring points, chords, which never split an edge of the
+/// cap's boundary: a chord crossing it fails before anything is embedded) makes faces of the
+/// cap only, and faces are never removed, so the cap's faces are the old ones plus every face
+/// made since.
+struct CapFaces {
+    faces: Vec<FaceId>,
+    /// The mesh's face count when `faces` was last brought up to date.
+    known: usize,
+}
+
+impl CapFaces {
+    fn new(b: &Builder, center: VertexId, c: usize) -> Self {
+        Self {
+            faces: cap_faces(b, center, c),
+            known: b.mesh.face_count(),
+        }
+    }
+
+    /// Adds the faces made since the last update (new faces get increasing ids, so the list
+    /// stays sorted).
+    fn update(&mut self, mesh: &TriMesh) {
+        let n = mesh.face_count();
+        self.faces.extend((self.known..n).map(FaceId::new));
+        self.known = n;
+    }
 }
 
 /// The faces of the cap around `center` bounded by contour `c`: flood fill from the faces at
