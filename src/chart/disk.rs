@@ -157,7 +157,30 @@ fn local_mesh(mesh: &TriMesh, faces: &[FaceId]) -> Result<LocalMesh, LayoutError
         tris.push(t);
     }
     let positions: Vec<[f64; 3]> = to_global.iter().map(|&v| mesh.position(v)).collect();
-    if let Some(local) = TriMesh::from_region(positions.clone(), tris.clone())
+    // Sorted faces (as caps' are): the twins come from `mesh` by binary search, no hash map
+    // of directed edges (a valid mesh walks no edge twice the same way, so they are the ones
+    // `from_region` would match).
+    let sorted = faces.windows(2).all(|w| w[0].0 < w[1].0);
+    let local = if sorted {
+        let twin = faces
+            .iter()
+            .flat_map(|&f| mesh.face_halfedges(f))
+            .map(|h| {
+                let g = mesh.twin(h);
+                if !g.is_valid() {
+                    return HalfedgeId::INVALID;
+                }
+                match faces.binary_search(&mesh.face(g)) {
+                    Ok(j) => HalfedgeId((3 * j) as u32 + g.0 % 3),
+                    Err(_) => HalfedgeId::INVALID,
+                }
+            })
+            .collect();
+        TriMesh::from_region_twins(positions.clone(), tris.clone(), twin)
+    } else {
+        TriMesh::from_region(positions.clone(), tris.clone())
+    };
+    if let Some(local) = local
         && local.euler_characteristic() == 1
     {
         return Ok((local, to_global, to_local));

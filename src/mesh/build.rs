@@ -766,17 +766,41 @@ impl TriMesh {
             }
         }
         let mut twin = vec![HalfedgeId::INVALID; 3 * nf];
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                if let Some(&g) = directed.get(&(t[(k + 1) % 3], t[k])) {
+                    twin[3 * f + k] = HalfedgeId(g);
+                }
+            }
+        }
+        Self::from_region_twins(positions, tris, twin)
+    }
+
+    /// [`TriMesh::from_region`] with the half-edge twins already known (`twin[3 f + k]`: the
+    /// twin of the edge from corner `k` of face `f`, `INVALID` on the boundary), e.g. from
+    /// the mesh the faces come from; the caller vouches that no edge is walked twice the
+    /// same way. Same checks otherwise, same mesh.
+    pub fn from_region_twins(
+        positions: Vec<[f64; 3]>,
+        tris: Vec<[u32; 3]>,
+        twin: Vec<HalfedgeId>,
+    ) -> Option<TriMesh> {
+        let nv = positions.len();
+        let nf = tris.len();
+        if twin.len() != 3 * nf {
+            return None;
+        }
         let mut out = vec![HalfedgeId::INVALID; nv];
         let mut boundary_out = vec![0u8; nv];
         for (f, t) in tris.iter().enumerate() {
             for k in 0..3 {
                 let h = 3 * f + k;
                 let (a, b) = (t[k], t[(k + 1) % 3]);
-                match directed.get(&(b, a)) {
-                    Some(&g) => twin[h] = HalfedgeId(g),
-                    None => {
-                        boundary_out[a as usize] = boundary_out[a as usize].saturating_add(1);
-                    }
+                if a == b || a as usize >= nv || b as usize >= nv {
+                    return None;
+                }
+                if !twin[h].is_valid() {
+                    boundary_out[a as usize] = boundary_out[a as usize].saturating_add(1);
                 }
                 let v = a as usize;
                 if !out[v].is_valid() || !twin[h].is_valid() {
