@@ -812,7 +812,10 @@ pub fn build_layout(
     // Candidate new points on a cap's contour (middles of the largest gaps between its points,
     // largest first, at most 8; `dense`: the middle and both quarter points of every gap, at
     // most 96) with the cap a dry-run flow path from each reaches.
+    // `guards`: the stops at all cap contours and the barriers of `b` (the same for every cap
+    // of one state, so built once for all of them).
     let candidates = |b: &Builder,
+                      guards: &(Stops, FlowOptions),
                       node: usize,
                       cap_points: &BTreeMap<usize, Vec<VertexId>>,
                       dense: bool|
@@ -846,8 +849,7 @@ pub fn build_layout(
         }
         gaps.sort_by(|x, y| y.0.total_cmp(&x.0));
         let f = b.f();
-        let stops = b.contour_stops(&all_cap_contours);
-        let o = b.barriers(&[]);
+        let (stops, o) = guards;
         let spots: Vec<f64> = if dense {
             gaps.iter()
                 .flat_map(|&(g, mid)| [mid, mid - g / 4.0, mid + g / 4.0])
@@ -860,7 +862,7 @@ pub fn build_layout(
             .into_iter()
             .map(|tc| {
                 let dest = b.contour_point(c, tc).and_then(|p| {
-                    trace_flow(&b.mesh, f, p, dir_out(node), &stops, &o)
+                    trace_flow(&b.mesh, f, p, dir_out(node), stops, o)
                         .ok()
                         .and_then(|path| match path.end {
                             FlowEnd::Stop(q) => cap_of_point(b, q),
@@ -917,7 +919,8 @@ pub fn build_layout(
                       dense: bool|
      -> Result<(), LayoutError> {
         for _ in 0..count {
-            let cands = candidates(b, node, cap_points, dense);
+            let guards = (b.contour_stops(&all_cap_contours), b.barriers(&[]));
+            let cands = candidates(b, &guards, node, cap_points, dense);
             // Preferred destinations first; the next candidate is tried when a path is blocked
             // or its embedding makes a near-degenerate triangle.
             let mut order: Vec<f64> = cands
@@ -986,10 +989,11 @@ pub fn build_layout(
             // few places).
             let mut route = None;
             for dense in [false, true] {
+                let guards = (b.contour_stops(&all_cap_contours), b.barriers(&[]));
                 let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
                     .iter()
                     .map(|&n| {
-                        let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
+                        let mut d: Vec<usize> = candidates(&b, &guards, n, &cap_points, dense)
                             .into_iter()
                             .filter_map(|x| x.1)
                             .collect();
