@@ -47,6 +47,9 @@ pub struct DiskMap {
     blocked: HashSet<u32>,
     /// Where snapped chord vertices must stay (see [`Cone`]).
     cone: Option<Cone>,
+    /// The local and the global face counts when the map was built.
+    face_base: usize,
+    mesh_faces_at_build: usize,
 }
 
 /// An open convex cone of the disk map: apex and the directions `[lo, hi]` (angles, radians,
@@ -281,6 +284,8 @@ impl DiskMap {
             .collect();
         let uv = Tutte::new(&local, &bl)?.solve(local.vertex_count(), &angle)?;
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -366,6 +371,8 @@ impl DiskMap {
             uv = tutte.solve(n, &angle)?;
         }
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -393,6 +400,8 @@ impl DiskMap {
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -436,6 +445,72 @@ impl DiskMap {
                 [pa[0] + t * (pb[0] - pa[0]), pa[1] + t * (pb[1] - pa[1])],
             );
         }
+    }
+
+    /// Follows the edge splits `log` (entries `[a, b, m]` of [`TriMesh::edge_split_log`]) that
+    /// `mesh` made inside the region since the map was built or last followed, every new vertex
+    /// taking its position from `positions` (see [`DiskMap::extend_uv`]). Afterwards the map
+    /// traces chords exactly like one rebuilt by [`DiskMap::with_uv`] from the region's faces
+    /// (the old ones and those the splits made, in id order): its faces are in the same order,
+    /// with the same corners, and every fan starts at the same half-edge; only local vertex ids
+    /// differ, and chords do not depend on them. Fails (the map must then be rebuilt) for a split
+    /// of an edge not inside the region.
+    pub fn follow_splits(
+        &mut self,
+        mesh: &TriMesh,
+        log: &[[VertexId; 3]],
+        positions: &HashMap<u32, [f64; 2]>,
+    ) -> Result<(), LayoutError> {
+        for &[a, b, m] in log {
+            let local = |v: VertexId| {
+                self.to_local
+                    .get(&v.0)
+                    .map(|&l| VertexId(l))
+                    .ok_or_else(|| fail(format!("split edge end {v} is not in the region")))
+            };
+            let (la, lb) = (local(a)?, local(b)?);
+            let h = self
+                .local
+                .find_halfedge(la, lb)
+                .ok_or_else(|| fail(format!("split edge {a}–{b} is not in the region")))?;
+            let g = self.local.twin(h);
+            if !g.is_valid() {
+                return Err(fail(format!(
+                    "split edge {a}–{b} is on the region's boundary"
+                )));
+            }
+            let p = positions
+                .get(&m.0)
+                .copied()
+                .ok_or_else(|| fail(format!("{m} has no position in the disk map")))?;
+            let (c, d) = (self.local.opposite_vertex(h), self.local.opposite_vertex(g));
+            // The local position does not matter (chords run in the map).
+            let d3 = sub(mesh.position(b), mesh.position(a));
+            let e3 = sub(mesh.position(m), mesh.position(a));
+            let dd = d3[0] * d3[0] + d3[1] * d3[1] + d3[2] * d3[2];
+            let t = (e3[0] * d3[0] + e3[1] * d3[1] + e3[2] * d3[2]) / dd;
+            let t = if t > 0.0 && t < 1.0 { t } else { 0.5 };
+            let lm = self
+                .local
+                .split_edge(h, t)
+                .map_err(|e| fail(format!("disk map: {e}")))?;
+            self.to_global.push(m);
+            self.to_local.insert(m.0, lm.0);
+            self.uv.push(p);
+            for v in [la, lb, c, d, lm] {
+                self.local.reset_vertex_halfedge(v);
+            }
+        }
+        if self.local.face_count() != self.local_faces_expected(mesh) {
+            return Err(fail("disk map lost track of the region's faces"));
+        }
+        Ok(())
+    }
+
+    /// Faces the region should have: those the map started with plus the faces `mesh` made
+    /// since (checked against the map's own count by [`DiskMap::follow_splits`]).
+    fn local_faces_expected(&self, mesh: &TriMesh) -> usize {
+        self.face_base + mesh.face_count().saturating_sub(self.mesh_faces_at_build)
     }
 
     /// Snapped chord vertices must lie in `cone` (`None`: anywhere).

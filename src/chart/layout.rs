@@ -1241,9 +1241,16 @@ fn embed_cap_chord(
     cone: Option<super::disk::Cone>,
     faces: &mut CapFaces,
 ) -> Result<(), LayoutError> {
-    let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces.faces, uv)
-        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-    map.block_curves(&b.curves.vertices);
+    // The map of the last chord, following its splits, or else a new one.
+    let mut map = match faces.map.take() {
+        Some(map) => map,
+        None => {
+            let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces.faces, uv)
+                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+            map.block_curves(&b.curves.vertices);
+            map
+        }
+    };
     map.set_cone(cone);
     let line = if cone.is_some() {
         map.chord(&b.mesh, a, z)
@@ -1267,6 +1274,15 @@ fn embed_cap_chord(
         return Err(fail(format!(
             "cap of vertex {center}: chord {a}–{z} touches another curve at {v}"
         )));
+    }
+    // Kept for the next chord: the chord's vertices are curve vertices now (the only new
+    // ones in the cap, as it split no other curve).
+    if map
+        .follow_splits(&b.mesh, &b.mesh.edge_split_log()[mark..], uv)
+        .is_ok()
+    {
+        map.block(chain.iter().copied());
+        faces.map = Some(map);
     }
     b.curves.add(chain, false, CurveKind::Spoke);
     Ok(())
@@ -1569,6 +1585,10 @@ struct CapFaces {
     faces: Vec<FaceId>,
     /// The mesh's face count when `faces` was last brought up to date.
     known: usize,
+    /// The disk map of the last chord, kept up to date with the splits since (chords are
+    /// traced in it exactly as in a map rebuilt from `faces`, see
+    /// [`super::disk::DiskMap::follow_splits`]).
+    map: Option<super::disk::DiskMap>,
 }
 
 impl CapFaces {
@@ -1576,6 +1596,7 @@ impl CapFaces {
         Self {
             faces: cap_faces(b, center, c),
             known: b.mesh.face_count(),
+            map: None,
         }
     }
 

@@ -124,6 +124,23 @@ impl TriMesh {
         Ok(m)
     }
 
+    /// Resets the vertex half-edge of `v` (where [`TriMesh::outgoing`] starts) to the one
+    /// [`TriMesh::from_region`] picks: on the boundary its boundary half-edge (kept, as every
+    /// edit keeps it), else the outgoing half-edge of lowest id. After edits that
+    /// [`TriMesh::from_region`] could have built from scratch, the mesh then walks every fan
+    /// in the same order as the rebuilt one.
+    pub fn reset_vertex_halfedge(&mut self, v: VertexId) {
+        let Some(&start) = self.out.get(v.idx()) else {
+            return;
+        };
+        if !start.is_valid() || self.is_boundary_halfedge(start) {
+            return;
+        }
+        if let Some(h) = self.outgoing(v).min() {
+            self.out[v.idx()] = h;
+        }
+    }
+
     /// Splits face `f` at the point with barycentric coordinates `bary` (all `> 0`, summing
     /// to 1 within 1e-9) with respect to its vertices, returning the new vertex.
     pub fn split_face(&mut self, f: FaceId, bary: [f64; 3]) -> Result<VertexId, EditError> {
