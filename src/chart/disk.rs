@@ -856,4 +856,44 @@ mod tests {
             assert_eq!(line.last(), Some(&SurfacePoint::Vertex(p)));
         }
     }
+
+    #[test]
+    fn a_map_following_chord_splits_traces_like_a_rebuilt_one() {
+        let (mut m, mut faces, center, corners) = off_centre_cap();
+        let mut uv = DiskMap::centred(&m, &faces, center, &corners)
+            .unwrap()
+            .global_uv();
+        let mut kept = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+        let mut on_chords: Vec<VertexId> = Vec::new();
+        let exact = crate::trace::embed::EmbedOptions { snap: 0.0 };
+        for &p in &corners {
+            let mut rebuilt = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+            rebuilt.block(on_chords.iter().copied());
+            let line = kept.chord_snapped(&m, center, p, 0.0).unwrap();
+            assert_eq!(line, rebuilt.chord_snapped(&m, center, p, 0.0).unwrap());
+            let mark = m.edge_split_log().len();
+            let faces_before = m.face_count();
+            let chain = crate::trace::embed::embed_polyline(&mut m, &line, &exact).unwrap();
+            DiskMap::extend_uv(&m, &m.edge_split_log()[mark..], &mut uv);
+            faces.extend((faces_before..m.face_count()).map(FaceId::new));
+            kept.follow_splits(&m, &m.edge_split_log()[mark..], &uv)
+                .unwrap();
+            kept.block(chain.iter().copied());
+            on_chords.extend(chain);
+        }
+        // Same faces, corners and fan starts as a rebuilt map (up to local vertex ids).
+        let rebuilt = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+        assert_eq!(kept.local.face_count(), rebuilt.local.face_count());
+        for f in kept.local.face_ids() {
+            let g = |d: &DiskMap| d.local.face_vertices(f).map(|v| d.to_global[v.idx()]);
+            assert_eq!(g(&kept), g(&rebuilt));
+        }
+        for (l, v) in kept.to_global.iter().enumerate() {
+            let r = rebuilt.to_local[&v.0] as usize;
+            assert_eq!(
+                kept.local.vertex_halfedge(VertexId::new(l)),
+                rebuilt.local.vertex_halfedge(VertexId::new(r))
+            );
+        }
+    }
 }
