@@ -1104,12 +1104,18 @@ pub fn build_layout(
         // radius and not at another), so the split does not hinge on one placement.
         let snapshot = b.clone();
         let mut result = Err(fail("no ring radius tried"));
-        for &rho in &RING_RADII {
+        for (k, &rho) in RING_RADII.iter().enumerate() {
+            // Every change a split makes adds faces or curves: an attempt that failed before
+            // either left `b` as it was. After the last one the fallback restores `b` anyway.
+            let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
             result = split_cap_ring(&mut b, center, c, &corners, rho);
             if result.is_ok() {
                 break;
             }
-            b = snapshot.clone();
+            let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
+            if changed && k + 1 < RING_RADII.len() {
+                b = snapshot.clone();
+            }
         }
         match result {
             Ok(()) => {
