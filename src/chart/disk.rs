@@ -47,6 +47,9 @@ pub struct DiskMap {
     blocked: HashSet<u32>,
     /// Where snapped chord vertices must stay (see [`Cone`]).
     cone: Option<Cone>,
+    /// The local and the global face counts when the map was built.
+    face_base: usize,
+    mesh_faces_at_build: usize,
 }
 
 /// An open convex cone of the disk map: apex and the directions `[lo, hi]` (angles, radians,
@@ -157,7 +160,30 @@ fn local_mesh(mesh: &TriMesh, faces: &[FaceId]) -> Result<LocalMesh, LayoutError
         tris.push(t);
     }
     let positions: Vec<[f64; 3]> = to_global.iter().map(|&v| mesh.position(v)).collect();
-    if let Some(local) = TriMesh::from_region(positions.clone(), tris.clone())
+    // Sorted faces (as caps' are): the twins come from `mesh` by binary search, no hash map
+    // of directed edges (a valid mesh walks no edge twice the same way, so they are the ones
+    // `from_region` would match).
+    let sorted = faces.windows(2).all(|w| w[0].0 < w[1].0);
+    let local = if sorted {
+        let twin = faces
+            .iter()
+            .flat_map(|&f| mesh.face_halfedges(f))
+            .map(|h| {
+                let g = mesh.twin(h);
+                if !g.is_valid() {
+                    return HalfedgeId::INVALID;
+                }
+                match faces.binary_search(&mesh.face(g)) {
+                    Ok(j) => HalfedgeId((3 * j) as u32 + g.0 % 3),
+                    Err(_) => HalfedgeId::INVALID,
+                }
+            })
+            .collect();
+        TriMesh::from_region_twins(positions.clone(), tris.clone(), twin)
+    } else {
+        TriMesh::from_region(positions.clone(), tris.clone())
+    };
+    if let Some(local) = local
         && local.euler_characteristic() == 1
     {
         return Ok((local, to_global, to_local));
@@ -258,6 +284,8 @@ impl DiskMap {
             .collect();
         let uv = Tutte::new(&local, &bl)?.solve(local.vertex_count(), &angle)?;
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -343,6 +371,8 @@ impl DiskMap {
             uv = tutte.solve(n, &angle)?;
         }
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -370,6 +400,8 @@ impl DiskMap {
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
+            face_base: local.face_count(),
+            mesh_faces_at_build: mesh.face_count(),
             local,
             to_global,
             to_local,
@@ -415,6 +447,72 @@ impl DiskMap {
         }
     }
 
+    /// Follows the edge splits `log` (entries `[a, b, m]` of [`TriMesh::edge_split_log`]) that
+    /// `mesh` made inside the region since the map was built or last followed, every new vertex
+    /// taking its position from `positions` (see [`DiskMap::extend_uv`]). Afterwards the map
+    /// traces chords exactly like one rebuilt by [`DiskMap::with_uv`] from the region's faces
+    /// (the old ones and those the splits made, in id order): its faces are in the same order,
+    /// with the same corners, and every fan starts at the same half-edge; only local vertex ids
+    /// differ, and chords do not depend on them. Fails (the map must then be rebuilt) for a split
+    /// of an edge not inside the region.
+    pub fn follow_splits(
+        &mut self,
+        mesh: &TriMesh,
+        log: &[[VertexId; 3]],
+        positions: &HashMap<u32, [f64; 2]>,
+    ) -> Result<(), LayoutError> {
+        for &[a, b, m] in log {
+            let local = |v: VertexId| {
+                self.to_local
+                    .get(&v.0)
+                    .map(|&l| VertexId(l))
+                    .ok_or_else(|| fail(format!("split edge end {v} is not in the region")))
+            };
+            let (la, lb) = (local(a)?, local(b)?);
+            let h = self
+                .local
+                .find_halfedge(la, lb)
+                .ok_or_else(|| fail(format!("split edge {a}–{b} is not in the region")))?;
+            let g = self.local.twin(h);
+            if !g.is_valid() {
+                return Err(fail(format!(
+                    "split edge {a}–{b} is on the region's boundary"
+                )));
+            }
+            let p = positions
+                .get(&m.0)
+                .copied()
+                .ok_or_else(|| fail(format!("{m} has no position in the disk map")))?;
+            let (c, d) = (self.local.opposite_vertex(h), self.local.opposite_vertex(g));
+            // The local position does not matter (chords run in the map).
+            let d3 = sub(mesh.position(b), mesh.position(a));
+            let e3 = sub(mesh.position(m), mesh.position(a));
+            let dd = d3[0] * d3[0] + d3[1] * d3[1] + d3[2] * d3[2];
+            let t = (e3[0] * d3[0] + e3[1] * d3[1] + e3[2] * d3[2]) / dd;
+            let t = if t > 0.0 && t < 1.0 { t } else { 0.5 };
+            let lm = self
+                .local
+                .split_edge(h, t)
+                .map_err(|e| fail(format!("disk map: {e}")))?;
+            self.to_global.push(m);
+            self.to_local.insert(m.0, lm.0);
+            self.uv.push(p);
+            for v in [la, lb, c, d, lm] {
+                self.local.reset_vertex_halfedge(v);
+            }
+        }
+        if self.local.face_count() != self.local_faces_expected(mesh) {
+            return Err(fail("disk map lost track of the region's faces"));
+        }
+        Ok(())
+    }
+
+    /// Faces the region should have: those the map started with plus the faces `mesh` made
+    /// since (checked against the map's own count by [`DiskMap::follow_splits`]).
+    fn local_faces_expected(&self, mesh: &TriMesh) -> usize {
+        self.face_base + mesh.face_count().saturating_sub(self.mesh_faces_at_build)
+    }
+
     /// Snapped chord vertices must lie in `cone` (`None`: anywhere).
     pub fn set_cone(&mut self, cone: Option<Cone>) {
         self.cone = cone;
@@ -431,6 +529,20 @@ impl DiskMap {
         for v in vertices {
             if let Some(&l) = self.to_local.get(&v.0) {
                 self.blocked.insert(l);
+            }
+        }
+    }
+
+    /// [`DiskMap::block`] for every vertex of the region in the set `curve_vertices` (global
+    /// ids), going over the smaller of the region and the set.
+    pub fn block_curves(&mut self, curve_vertices: &HashSet<u32>) {
+        if curve_vertices.len() <= self.to_global.len() {
+            self.block(curve_vertices.iter().map(|&v| VertexId(v)));
+        } else {
+            for (l, v) in self.to_global.iter().enumerate() {
+                if curve_vertices.contains(&v.0) {
+                    self.blocked.insert(l as u32);
+                }
             }
         }
     }
@@ -742,6 +854,46 @@ mod tests {
             let line = map.chord(&m, center, p).unwrap();
             assert_eq!(line.first(), Some(&SurfacePoint::Vertex(center)));
             assert_eq!(line.last(), Some(&SurfacePoint::Vertex(p)));
+        }
+    }
+
+    #[test]
+    fn a_map_following_chord_splits_traces_like_a_rebuilt_one() {
+        let (mut m, mut faces, center, corners) = off_centre_cap();
+        let mut uv = DiskMap::centred(&m, &faces, center, &corners)
+            .unwrap()
+            .global_uv();
+        let mut kept = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+        let mut on_chords: Vec<VertexId> = Vec::new();
+        let exact = crate::trace::embed::EmbedOptions { snap: 0.0 };
+        for &p in &corners {
+            let mut rebuilt = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+            rebuilt.block(on_chords.iter().copied());
+            let line = kept.chord_snapped(&m, center, p, 0.0).unwrap();
+            assert_eq!(line, rebuilt.chord_snapped(&m, center, p, 0.0).unwrap());
+            let mark = m.edge_split_log().len();
+            let faces_before = m.face_count();
+            let chain = crate::trace::embed::embed_polyline(&mut m, &line, &exact).unwrap();
+            DiskMap::extend_uv(&m, &m.edge_split_log()[mark..], &mut uv);
+            faces.extend((faces_before..m.face_count()).map(FaceId::new));
+            kept.follow_splits(&m, &m.edge_split_log()[mark..], &uv)
+                .unwrap();
+            kept.block(chain.iter().copied());
+            on_chords.extend(chain);
+        }
+        // Same faces, corners and fan starts as a rebuilt map (up to local vertex ids).
+        let rebuilt = DiskMap::with_uv(&m, &faces, &uv).unwrap();
+        assert_eq!(kept.local.face_count(), rebuilt.local.face_count());
+        for f in kept.local.face_ids() {
+            let g = |d: &DiskMap| d.local.face_vertices(f).map(|v| d.to_global[v.idx()]);
+            assert_eq!(g(&kept), g(&rebuilt));
+        }
+        for (l, v) in kept.to_global.iter().enumerate() {
+            let r = rebuilt.to_local[&v.0] as usize;
+            assert_eq!(
+                kept.local.vertex_halfedge(VertexId::new(l)),
+                rebuilt.local.vertex_halfedge(VertexId::new(r))
+            );
         }
     }
 }

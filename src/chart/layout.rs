@@ -812,7 +812,10 @@ pub fn build_layout(
     // Candidate new points on a cap's contour (middles of the largest gaps between its points,
     // largest first, at most 8; `dense`: the middle and both quarter points of every gap, at
     // most 96) with the cap a dry-run flow path from each reaches.
+    // `guards`: the stops at all cap contours and the barriers of `b` (the same for every cap
+    // of one state, so built once for all of them).
     let candidates = |b: &Builder,
+                      guards: &(Stops, FlowOptions),
                       node: usize,
                       cap_points: &BTreeMap<usize, Vec<VertexId>>,
                       dense: bool|
@@ -846,8 +849,7 @@ pub fn build_layout(
         }
         gaps.sort_by(|x, y| y.0.total_cmp(&x.0));
         let f = b.f();
-        let stops = b.contour_stops(&all_cap_contours);
-        let o = b.barriers(&[]);
+        let (stops, o) = guards;
         let spots: Vec<f64> = if dense {
             gaps.iter()
                 .flat_map(|&(g, mid)| [mid, mid - g / 4.0, mid + g / 4.0])
@@ -860,7 +862,7 @@ pub fn build_layout(
             .into_iter()
             .map(|tc| {
                 let dest = b.contour_point(c, tc).and_then(|p| {
-                    trace_flow(&b.mesh, f, p, dir_out(node), &stops, &o)
+                    trace_flow(&b.mesh, f, p, dir_out(node), stops, o)
                         .ok()
                         .and_then(|path| match path.end {
                             FlowEnd::Stop(q) => cap_of_point(b, q),
@@ -917,7 +919,8 @@ pub fn build_layout(
                       dense: bool|
      -> Result<(), LayoutError> {
         for _ in 0..count {
-            let cands = candidates(b, node, cap_points, dense);
+            let guards = (b.contour_stops(&all_cap_contours), b.barriers(&[]));
+            let cands = candidates(b, &guards, node, cap_points, dense);
             // Preferred destinations first; the next candidate is tried when a path is blocked
             // or its embedding makes a near-degenerate triangle.
             let mut order: Vec<f64> = cands
@@ -986,10 +989,11 @@ pub fn build_layout(
             // few places).
             let mut route = None;
             for dense in [false, true] {
+                let guards = (b.contour_stops(&all_cap_contours), b.barriers(&[]));
                 let reach: BTreeMap<usize, Vec<usize>> = cap_nodes
                     .iter()
                     .map(|&n| {
-                        let mut d: Vec<usize> = candidates(&b, n, &cap_points, dense)
+                        let mut d: Vec<usize> = candidates(&b, &guards, n, &cap_points, dense)
                             .into_iter()
                             .filter_map(|x| x.1)
                             .collect();
@@ -1100,12 +1104,18 @@ pub fn build_layout(
         // radius and not at another), so the split does not hinge on one placement.
         let snapshot = b.clone();
         let mut result = Err(fail("no ring radius tried"));
-        for &rho in &RING_RADII {
+        for (k, &rho) in RING_RADII.iter().enumerate() {
+            // Every change a split makes adds faces or curves: an attempt that failed before
+            // either left `b` as it was. After the last one the fallback restores `b` anyway.
+            let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
             result = split_cap_ring(&mut b, center, c, &corners, rho);
             if result.is_ok() {
                 break;
             }
-            b = snapshot.clone();
+            let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
+            if changed && k + 1 < RING_RADII.len() {
+                b = snapshot.clone();
+            }
         }
         match result {
             Ok(()) => {
@@ -1227,19 +1237,26 @@ fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]
 
 /// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at
 /// its ends; extends `uv` to the vertices it made.
+#[allow(clippy::too_many_arguments)]
 fn embed_cap_chord(
     b: &mut Builder,
     center: VertexId,
-    c: usize,
     uv: &mut HashMap<u32, [f64; 2]>,
     a: VertexId,
     z: VertexId,
     cone: Option<super::disk::Cone>,
+    faces: &mut CapFaces,
 ) -> Result<(), LayoutError> {
-    let faces = cap_faces(b, center, c);
-    let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces, uv)
-        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
-    map.block(b.curves.vertices.iter().map(|&v| VertexId(v)));
+    // The map of the last chord, following its splits, or else a new one.
+    let mut map = match faces.map.take() {
+        Some(map) => map,
+        None => {
+            let mut map = super::disk::DiskMap::with_uv(&b.mesh, &faces.faces, uv)
+                .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+            map.block_curves(&b.curves.vertices);
+            map
+        }
+    };
     map.set_cone(cone);
     let line = if cone.is_some() {
         map.chord(&b.mesh, a, z)
@@ -1252,16 +1269,26 @@ fn embed_cap_chord(
     let exact = EmbedOptions { snap: 0.0 };
     let chain = crate::trace::embed::embed_polyline(&mut b.mesh, &line, &exact)?;
     super::disk::DiskMap::extend_uv(&b.mesh, &b.mesh.edge_split_log()[mark..], uv);
-    let before = b.curves.vertices.clone();
+    faces.update(&b.mesh);
     b.curves.sync(&b.mesh);
-    // Interior vertices of the chord must be new and must not have split another curve.
+    // Interior vertices of the chord must be new and must not have split another curve
+    // (syncing only adds vertices, so the synced set holds the earlier one).
     if let Some(&v) = chain[1..chain.len().saturating_sub(1)]
         .iter()
-        .find(|v| before.contains(&v.0) || b.curves.vertices.contains(&v.0))
+        .find(|v| b.curves.vertices.contains(&v.0))
     {
         return Err(fail(format!(
             "cap of vertex {center}: chord {a}–{z} touches another curve at {v}"
         )));
+    }
+    // Kept for the next chord: the chord's vertices are curve vertices now (the only new
+    // ones in the cap, as it split no other curve).
+    if map
+        .follow_splits(&b.mesh, &b.mesh.edge_split_log()[mark..], uv)
+        .is_ok()
+    {
+        map.block(chain.iter().copied());
+        faces.map = Some(map);
     }
     b.curves.add(chain, false, CurveKind::Spoke);
     Ok(())
@@ -1274,12 +1301,11 @@ type CapMap = (HashMap<u32, [f64; 2]>, [f64; 2], Vec<[f64; 2]>);
 fn centred_cap_map(
     b: &Builder,
     center: VertexId,
-    c: usize,
+    faces: &CapFaces,
     corners: &[VertexId],
     targets: &[VertexId],
 ) -> Result<CapMap, LayoutError> {
-    let faces = cap_faces(b, center, c);
-    let map = super::disk::DiskMap::centred(&b.mesh, &faces, center, corners)
+    let map = super::disk::DiskMap::centred(&b.mesh, &faces.faces, center, corners)
         .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
     let apex = map
         .uv_of(center)
@@ -1302,7 +1328,8 @@ fn split_cap_ring(
     rho: f64,
 ) -> Result<(), LayoutError> {
     let n = corners.len();
-    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, corners)?;
+    let mut faces = CapFaces::new(b, center, c);
+    let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, corners)?;
     // The ring must be convex around the extremum: consecutive ring points less than half a
     // turn apart as seen from it. Ring points start on their corners' rays and are spread
     // towards equal angles as far as needed (corners of a cap often come in close pairs, a
@@ -1405,19 +1432,29 @@ fn split_cap_ring(
         })?;
     let mut ring = Vec::with_capacity(n);
     for (&p, &q) in corners.iter().zip(&towards(&beta)) {
-        let faces = cap_faces(b, center, c);
-        let r = insert_ring_point(&mut b.mesh, &faces, &mut uv, apex, q, rho).ok_or_else(|| {
-            fail(format!(
-                "cap of vertex {center}: no room for a ring point towards corner {p}"
-            ))
-        })?;
+        let r = insert_ring_point(&mut b.mesh, &faces.faces, &mut uv, apex, q, rho).ok_or_else(
+            || {
+                fail(format!(
+                    "cap of vertex {center}: no room for a ring point towards corner {p}"
+                ))
+            },
+        )?;
+        faces.update(&b.mesh);
         ring.push(r);
     }
     for i in 0..n {
-        embed_cap_chord(b, center, c, &mut uv, ring[i], corners[i], None)?;
+        embed_cap_chord(b, center, &mut uv, ring[i], corners[i], None, &mut faces)?;
     }
     for i in 0..n {
-        embed_cap_chord(b, center, c, &mut uv, ring[i], ring[(i + 1) % n], None)?;
+        embed_cap_chord(
+            b,
+            center,
+            &mut uv,
+            ring[i],
+            ring[(i + 1) % n],
+            None,
+            &mut faces,
+        )?;
     }
     if n >= 6 {
         // Chords from the extremum crowd around it: each may snap to vertices, but only
@@ -1429,7 +1466,7 @@ fn split_cap_ring(
             .collect();
         let cones = super::disk::chord_cones(apex, &ends);
         for (k, &r) in spokes.iter().enumerate() {
-            embed_cap_chord(b, center, c, &mut uv, center, r, Some(cones[k]))?;
+            embed_cap_chord(b, center, &mut uv, center, r, Some(cones[k]), &mut faces)?;
         }
     }
     // Exact chords may pass very close to vertices: no sliver below the layout's limit.
@@ -1437,9 +1474,10 @@ fn split_cap_ring(
     let diag2 = (0..3)
         .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
         .sum::<f64>();
-    if let Some(f) = cap_faces(b, center, c)
-        .into_iter()
-        .find(|&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
+    if let Some(&f) = faces
+        .faces
+        .iter()
+        .find(|&&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
     {
         return Err(fail(format!(
             "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
@@ -1457,10 +1495,11 @@ fn split_cap_spokes(
     corners: &[VertexId],
 ) -> Result<(), LayoutError> {
     let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
-    let (mut uv, apex, targets) = centred_cap_map(b, center, c, corners, &spokes)?;
+    let mut faces = CapFaces::new(b, center, c);
+    let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, &spokes)?;
     let cones = super::disk::chord_cones(apex, &targets);
     for (i, &p) in spokes.iter().enumerate() {
-        embed_cap_chord(b, center, c, &mut uv, center, p, Some(cones[i]))?;
+        embed_cap_chord(b, center, &mut uv, center, p, Some(cones[i]), &mut faces)?;
     }
     Ok(())
 }
@@ -1541,6 +1580,39 @@ fn insert_ring_point(
     let v = mesh.split_face(f, [w[0] / s, w[1] / s, w[2] / s]).ok()?;
     uv.insert(v.0, q);
     Some(v)
+}
+
+/// The faces of a cap (sorted by id), kept up to date across its splits without a new flood
+/// fill: every split inside the cap (ring points, chords, which never split an edge of the
+/// cap's boundary: a chord crossing it fails before anything is embedded) makes faces of the
+/// cap only, and faces are never removed, so the cap's faces are the old ones plus every face
+/// made since.
+struct CapFaces {
+    faces: Vec<FaceId>,
+    /// The mesh's face count when `faces` was last brought up to date.
+    known: usize,
+    /// The disk map of the last chord, kept up to date with the splits since (chords are
+    /// traced in it exactly as in a map rebuilt from `faces`, see
+    /// [`super::disk::DiskMap::follow_splits`]).
+    map: Option<super::disk::DiskMap>,
+}
+
+impl CapFaces {
+    fn new(b: &Builder, center: VertexId, c: usize) -> Self {
+        Self {
+            faces: cap_faces(b, center, c),
+            known: b.mesh.face_count(),
+            map: None,
+        }
+    }
+
+    /// Adds the faces made since the last update (new faces get increasing ids, so the list
+    /// stays sorted).
+    fn update(&mut self, mesh: &TriMesh) {
+        let n = mesh.face_count();
+        self.faces.extend((self.known..n).map(FaceId::new));
+        self.known = n;
+    }
 }
 
 /// The faces of the cap around `center` bounded by contour `c`: flood fill from the faces at
