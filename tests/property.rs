@@ -491,13 +491,18 @@ fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
-// Open: seeds of a wider local hunt (TOPCHART_SEED=2000 TOPCHART_CASES=75, 300 cases) that
-// still end in a clear error. Continuation or extra cap paths nest into one crowded spot (each
-// new path takes the middle of the gap left by earlier ones, so the gaps halve) until an
-// embedding makes a sliver. Run them with `--ignored`.
+// Open: seeds of wider local hunts (TOPCHART_SEED=2000 TOPCHART_CASES=75, 300 cases: 4 fail;
+// TOPCHART_SEED=3000 TOPCHART_CASES=30, 120 cases: 3 fail) that still end in a clear error.
+// Seed 3027: the two separatrices of a saddle reach its contour at one point. The others:
+// continuation or extra cap paths nest into one crowded spot (each new path takes the middle of
+// the gap left by earlier ones, so the gaps halve) until an embedding makes a sliver. Run them
+// with `--ignored`.
 known_failure! {
     seed_2189_cap_spokes_sliver_near_a_contour_corner = 2189, "open: cap spokes make a near-degenerate triangle";
     seed_2206_cap_spokes_sliver_near_a_contour_corner = 2206, "open: cap spokes make a near-degenerate triangle";
     seed_2051_extra_cap_paths_crowding_one_spot = 2051, "open: every extra cap path runs through one crowded spot";
     seed_2286_extra_cap_paths_crowding_one_spot = 2286, "open: every extra cap path runs through one crowded spot";
+    seed_3005_sliver_from_crowded_paths = 3005, "open: an embedding makes a near-degenerate triangle";
+    seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
+    seed_3027_separatrices_meeting_one_point = 3027, "open: both separatrices of a saddle meet one point";
 }
