@@ -1183,8 +1183,19 @@ fn parse_cli() -> Result<Cli, ExitCode> {
                 )
             }
             _ => {
+                // One line: clap's first paragraph (for a missing argument it names the
+                // argument on the following lines), without usage and tips.
                 let text = e.to_string();
-                let first = text.lines().next().unwrap_or("error: invalid arguments");
+                let first: Vec<&str> = text
+                    .lines()
+                    .map(str::trim)
+                    .take_while(|l| !l.is_empty())
+                    .collect();
+                let first = if first.is_empty() {
+                    "error: invalid arguments".to_string()
+                } else {
+                    first.join(" ")
+                };
                 eprintln!("{first} (see topchart --help)");
                 Err(ExitCode::from(2))
             }

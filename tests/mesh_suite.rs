@@ -193,6 +193,19 @@ fn info_cli_reports_and_exits() {
         .output()
         .unwrap();
     assert_eq!(unknown.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&unknown.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("--bogus"), "{err}");
+
+    // A missing argument is named (regression: the one-line message dropped it).
+    let missing_arg = Command::new(bin())
+        .args(["compare", "somewhere"])
+        .output()
+        .unwrap();
+    assert_eq!(missing_arg.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&missing_arg.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("<B>"), "{err}");
 }
 
 #[test]
