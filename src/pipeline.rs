@@ -583,11 +583,10 @@ pub fn read_layout_graph(dir: &Path) -> Result<crate::chart::compare::LayoutGrap
             }
         })
         .collect::<Result<_, _>>()?;
-    if let Some(&(v, ..)) = charts
+    if let Some(v) = charts
         .iter()
-        .flat_map(|c| c.corners.iter().map(|&v| (v, ())))
-        .find(|&(v, _)| v as usize >= soup.positions.len())
-        .as_ref()
+        .flat_map(|c| c.corners.iter().copied())
+        .find(|&v| v as usize >= soup.positions.len())
     {
         return Err(bad(
             &json_path,

@@ -15,6 +15,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+use std::borrow::Cow;
 use thiserror::Error;
 
 /// Errors of the sparse solver and eigen solver layers.
@@ -593,22 +594,32 @@ impl Cholesky {
     /// `1e14`, i.e. the matrix is numerically singular (e.g. a Laplacian
     /// without constraints).
     pub fn factor(a: &SymmetricMatrix) -> Result<Self, SolverError> {
-        Self::factor_owned(a.clone())
+        Self::factor_cow(Cow::Borrowed(a), Self::auto_precision(a))
+    }
+
+    fn auto_precision(a: &SymmetricMatrix) -> Precision {
+        if a.n >= MIXED_PRECISION_MIN {
+            Precision::Mixed
+        } else {
+            Precision::Double
+        }
     }
 
     /// [`Cholesky::factor`] taking the matrix (kept by mixed-precision factors, dropped
     /// otherwise).
     pub fn factor_owned(a: SymmetricMatrix) -> Result<Self, SolverError> {
-        let precision = if a.n >= MIXED_PRECISION_MIN {
-            Precision::Mixed
-        } else {
-            Precision::Double
-        };
-        Self::factor_with(a, precision)
+        let precision = Self::auto_precision(&a);
+        Self::factor_cow(Cow::Owned(a), precision)
     }
 
     /// Factors `a` in the given precision (see [`Cholesky::factor`]).
     pub fn factor_with(a: SymmetricMatrix, precision: Precision) -> Result<Self, SolverError> {
+        Self::factor_cow(Cow::Owned(a), precision)
+    }
+
+    /// The factorization; a borrowed matrix is copied only when a mixed-precision factor
+    /// keeps it.
+    fn factor_cow(a: Cow<'_, SymmetricMatrix>, precision: Precision) -> Result<Self, SolverError> {
         let n = a.n;
         if n == 0 {
             return Ok(Self {
@@ -627,8 +638,9 @@ impl Cholesky {
         let par = factor_par(n);
         let norm = a.norm_inf();
         let nnz_a = a.nnz();
+        let debug_on = std::env::var_os("TOPCHART_DEBUG").is_some();
         let debug = |bytes: usize, scratch: usize| {
-            if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            if debug_on {
                 eprintln!(
                     "cholesky: n {n}, nnz(A) {nnz_a}, nnz(L) {} ({} MB), scratch {} MB, {precision:?}",
                     symbolic.len_val(),
@@ -639,12 +651,11 @@ impl Cholesky {
         };
         let factor = match precision {
             Precision::Double => {
-                debug(
-                    8,
-                    symbolic
-                        .factorize_numeric_llt_scratch::<f64>(par, Default::default())
-                        .unaligned_bytes_required(),
-                );
+                if debug_on {
+                    let req =
+                        symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+                    debug(8, req.unaligned_bytes_required());
+                }
                 Factor::Double(numeric_f64(&symbolic, &a)?)
             }
             Precision::Mixed => {
@@ -670,7 +681,7 @@ impl Cholesky {
                 if ok {
                     Factor::Mixed {
                         values,
-                        a,
+                        a: a.into_owned(),
                         fallback: std::sync::OnceLock::new(),
                     }
                 } else {
