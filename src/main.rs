@@ -4,6 +4,35 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Standard output that ends the process quietly when the reader has gone (`topchart info
+/// x.ply | head -1`) instead of panicking: exit status 141, as a process killed by SIGPIPE.
+fn out(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    if let Err(e) = stdout.write_fmt(args).and_then(|()| stdout.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
+// `println!` / `print!` through [`out`] in this file.
+macro_rules! println {
+    () => {
+        out(format_args!("\n"))
+    };
+    ($($t:tt)*) => {
+        out(format_args!("{}\n", format_args!($($t)*)))
+    };
+}
+macro_rules! print {
+    ($($t:tt)*) => {
+        out(format_args!($($t)*))
+    };
+}
+
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 

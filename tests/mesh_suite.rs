@@ -225,3 +225,27 @@ fn field_cli_on_bad_input_writes_nothing() {
         assert!(!out.exists(), "{file}: output directory created");
     }
 }
+
+/// Regression: output into a pipe whose reader has gone (`topchart compare A B | head -1`)
+/// made `println!` panic ("failed printing to stdout: Broken pipe"). Now the process ends
+/// quietly with status 141, as one killed by SIGPIPE.
+#[test]
+fn closed_stdout_ends_quietly_without_a_panic() {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(common::bin())
+        .args(["info", "builtin:torus"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // Close the read end before the process writes.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        out.status.success() || out.status.code() == Some(141),
+        "{:?}: {stderr}",
+        out.status
+    );
+}

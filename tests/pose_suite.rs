@@ -125,8 +125,6 @@ fn equivalence(members: &[Member], extrema: ExtremaRule) -> Outcome {
 enum Expect {
     /// Every pair equivalent.
     AllEquivalent,
-    /// The four poses of each triangulation equivalent (the two triangulations may differ).
-    PosesEquivalentPerTriangulation,
     /// Pairs may differ, but only where `compare` finds nearly tied saddles (whose merge
     /// order is decided by tiny differences of the field): every failure is explained.
     ExplainedByNearTies,
@@ -165,12 +163,6 @@ fn check_family(family: &str, members: Vec<Member>, expect: Expect) {
     assert!(auto.errors.is_empty(), "{family}: {:?}", auto.errors);
     let bad: Vec<&(usize, usize, String)> = match expect {
         Expect::AllEquivalent => auto.differ.iter().collect(),
-        // Members alternate triangulations: 0, 2, 4, 6 and 1, 3, 5, 7.
-        Expect::PosesEquivalentPerTriangulation => auto
-            .differ
-            .iter()
-            .filter(|(i, j, _)| i % 2 == j % 2)
-            .collect(),
         Expect::ExplainedByNearTies => auto
             .differ
             .iter()
@@ -227,10 +219,13 @@ fn bent_cactus_gives_equivalent_layouts() {
 #[test]
 fn bent_horse_gives_equivalent_layouts() {
     // horse.ply is long along y; its body bends sideways (towards x), legs stay vertical.
+    // 21 of 28 pairs are equivalent (12 before caps with corners on one side were always
+    // split by spokes: `RING_MAX_GAP`); every other pair involves one pose whose two lowest
+    // saddles lie within 1% of each other.
     check_family(
         "horse.ply",
         bent_family("horse.ply", 1, 0, 0.25, 0.75),
-        Expect::PosesEquivalentPerTriangulation,
+        Expect::ExplainedByNearTies,
     );
 }
 

@@ -1108,8 +1108,23 @@ pub fn build_layout(
             // Every change a split makes adds faces or curves: an attempt that failed before
             // either left `b` as it was. After the last one the fallback restores `b` anyway.
             let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            result = split_cap_ring(&mut b, center, c, &corners, rho);
+            result = split_cap_ring(&mut b, center, c, &corners, rho).and_then(|ring| {
+                if ring {
+                    Ok(())
+                } else {
+                    Err(fail(format!(
+                        "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
+                    )))
+                }
+            });
             if result.is_ok() {
+                break;
+            }
+            if result
+                .as_ref()
+                .is_err_and(|e| e.to_string().contains("leave a gap over"))
+            {
+                // Decided by the corners alone: no other radius changes it.
                 break;
             }
             let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
@@ -1319,14 +1334,16 @@ fn centred_cap_map(
 }
 
 /// Splits a cap into a ring of `n` quads around a central patch (one quad for `n = 4`, else
-/// `n / 2` quads around the extremum); see the caps step of [`build_layout`].
+/// `n / 2` quads around the extremum); see the caps step of [`build_layout`]. `Ok(false)`,
+/// with nothing changed, when the corners leave a gap wider than [`RING_MAX_GAP`] as seen
+/// from the extremum: such caps are split by spokes.
 fn split_cap_ring(
     b: &mut Builder,
     center: VertexId,
     c: usize,
     corners: &[VertexId],
     rho: f64,
-) -> Result<(), LayoutError> {
+) -> Result<bool, LayoutError> {
     let n = corners.len();
     let mut faces = CapFaces::new(b, center, c);
     let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, corners)?;
@@ -1364,6 +1381,18 @@ fn split_cap_ring(
             "cap of vertex {center}: corners wind {:.2} rad around the extremum",
             alpha[n - 1]
         )));
+    }
+    let widest = (0..n)
+        .map(|i| {
+            if i + 1 < n {
+                alpha[i + 1] - alpha[i]
+            } else {
+                tau - alpha[i]
+            }
+        })
+        .fold(0.0, f64::max);
+    if widest > RING_MAX_GAP {
+        return Ok(false);
     }
     let phi = (0..n)
         .map(|i| alpha[i] - tau * i as f64 / n as f64)
@@ -1483,7 +1512,7 @@ fn split_cap_ring(
             "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
         )));
     }
-    Ok(())
+    Ok(true)
 }
 
 /// Splits a cap by spokes from the extremum to every other corner (the paper's split), as
@@ -1507,6 +1536,17 @@ fn split_cap_spokes(
 /// How far (radians) a ring point may turn away from its corner's ray: further, the outer
 /// quads get too skewed to map well (an inverted quad on a horse hoof at 1.5).
 const MAX_RING_TURN: f64 = 1.0;
+
+/// Widest gap (radians) between consecutive corners of a cap, seen from its extremum in the
+/// centred map, for which the ring split is tried; wider, the cap is split by spokes.
+///
+/// A ring can be made convex up to a gap of about `0.9π + 2 · MAX_RING_TURN` (4.8 rad for 4
+/// corners). Caps whose corners all come in from one side (the four continuations of one
+/// rhombus running down a leg) sit right at that edge — 4.3 to 4.9 rad on horse.ply's hind
+/// hooves across poses and triangulations — so the ring fitted in one triangulation and not
+/// in another, and the layouts differed. Every other cap of the shared meshes leaves gaps
+/// under 3.6 rad: deciding at 4.0 keeps the choice away from where caps lie.
+const RING_MAX_GAP: f64 = 4.0;
 
 /// Fractions of the way from the extremum to a corner at which ring points go, in the
 /// order tried.
