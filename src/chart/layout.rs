@@ -1108,24 +1108,19 @@ pub fn build_layout(
             // Every change a split makes adds faces or curves: an attempt that failed before
             // either left `b` as it was. After the last one the fallback restores `b` anyway.
             let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            result = split_cap_ring(&mut b, center, c, &corners, rho).and_then(|ring| {
-                if ring {
-                    Ok(())
-                } else {
-                    Err(fail(format!(
-                        "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
-                    )))
+            match split_cap_ring(&mut b, center, c, &corners, rho) {
+                Ok(true) => {
+                    result = Ok(());
+                    break;
                 }
-            });
-            if result.is_ok() {
-                break;
-            }
-            if result
-                .as_ref()
-                .is_err_and(|e| e.to_string().contains("leave a gap over"))
-            {
-                // Decided by the corners alone: no other radius changes it.
-                break;
+                Ok(false) => {
+                    // Decided by the corners alone: no other radius changes it.
+                    result = Err(fail(format!(
+                        "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
+                    )));
+                    break;
+                }
+                Err(e) => result = Err(e),
             }
             let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
             if changed && k + 1 < RING_RADII.len() {
