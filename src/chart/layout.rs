@@ -1092,6 +1092,9 @@ pub fn build_layout(
         pts.sort_by(|x, y| x.0.total_cmp(&y.0));
         let corners: Vec<VertexId> = pts.iter().map(|x| x.1).collect();
         let n = corners.len();
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            eprintln!("cap of vertex {center}: {n} corners");
+        }
         if n < 4 || n % 2 == 1 {
             return Err(fail(format!(
                 "cap of vertex {center} has {n} corners (needs an even number >= 4)"
