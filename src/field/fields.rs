@@ -246,13 +246,23 @@ pub fn constraints(mesh: &TriMesh, opts: &FieldOptions) -> Result<Constraints, F
     Ok((maxima, minima, cons))
 }
 
+/// Vertex positions for the fill-reducing ordering (`TOPCHART_ORDERING=amd` turns it off,
+/// for comparisons).
+fn ordering_positions(mesh: &TriMesh) -> Option<&[[f64; 3]]> {
+    (std::env::var("TOPCHART_ORDERING").as_deref() != Ok("amd")).then(|| mesh.positions())
+}
+
 /// Solves a Dirichlet problem for `matrix` with one step of iterative refinement (so the
 /// solution is accurate to near machine precision, which keeps the maximum principle exact
 /// in flat regions).
-fn dirichlet(matrix: &SymmetricMatrix, cons: &[(VertexId, f64)]) -> Result<Vec<f64>, FieldError> {
+fn dirichlet(
+    matrix: &SymmetricMatrix,
+    cons: &[(VertexId, f64)],
+    positions: Option<&[[f64; 3]]>,
+) -> Result<Vec<f64>, FieldError> {
     let idx: Vec<usize> = cons.iter().map(|c| c.0.idx()).collect();
     let vals: Vec<f64> = cons.iter().map(|c| c.1).collect();
-    let solver = DirichletSolver::new(matrix, &idx)?;
+    let solver = DirichletSolver::with_positions(matrix, &idx, positions)?;
     let mut x = solver.solve(&vals, None)?;
     let zeros = vec![0.0; vals.len()];
     // Mixed-precision solves iterate to f64 round-off themselves.
@@ -297,7 +307,7 @@ fn dirichlet_scaled(
     let scaled = SymmetricMatrix::from_triangle_triplets(matrix.n(), &entries)?;
     let scaled_cons: Vec<(VertexId, f64)> =
         cons.iter().map(|&(v, x)| (v, x / s[v.idx()])).collect();
-    let y = dirichlet(&scaled, &scaled_cons)?;
+    let y = dirichlet(&scaled, &scaled_cons, None)?;
     let mut x: Vec<f64> = y.iter().zip(&s).map(|(y, s)| y * s).collect();
     for &(v, val) in cons {
         x[v.idx()] = val;
@@ -325,10 +335,10 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
             }
             let l = laplacian(mesh, opts.laplacian)?;
             let x = if *kind == FieldKind::Harmonic {
-                dirichlet(&l, &cons)?
+                dirichlet(&l, &cons, ordering_positions(mesh))?
             } else {
                 let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(mesh))?;
-                match dirichlet(&b, &cons) {
+                match dirichlet(&b, &cons, None) {
                     // The bi-Laplacian squares the Laplacian's condition number: needles and
                     // strong anisotropy can push it past the solver's singularity estimate
                     // (1e14). Its diagonal varies over orders of magnitude there; symmetric
@@ -420,7 +430,7 @@ mod tests {
         let l = laplacian(&m, LaplacianKind::Clamped).expect("L");
         let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(&m)).expect("B");
         let cons = [(VertexId::new(0), 1.0), (VertexId::new(7), 0.0)];
-        let x = dirichlet(&b, &cons).expect("plain");
+        let x = dirichlet(&b, &cons, None).expect("plain");
         let y = dirichlet_scaled(&b, &cons).expect("scaled");
         for (a, c) in x.iter().zip(&y) {
             assert!((a - c).abs() < 1e-9, "{a} {c}");

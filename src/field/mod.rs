@@ -4,6 +4,7 @@
 //! - [`solver`]: sparse symmetric matrices, Cholesky (factor once, solve many), Dirichlet
 //!   elimination.
 //! - [`eigen`]: smallest generalized eigenpairs `L φ = λ M φ` (shift-invert).
+//! - [`ordering`]: nested dissection by coordinate planes (fill-reducing ordering).
 //! - [`laplacian`]: cotangent / clamped / uniform Laplacians and the lumped mass.
 //! - [`geodesic`]: edge-graph distances, diameter endpoints, farthest-point sampling.
 //! - [`fields`]: harmonic, bi-harmonic, height, eigen, distance and user fields.
@@ -13,6 +14,7 @@ pub mod eigen;
 pub mod fields;
 pub mod geodesic;
 pub mod laplacian;
+pub mod ordering;
 pub mod simple;
 pub mod solver;
 

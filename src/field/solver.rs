@@ -283,20 +283,75 @@ impl SymmetricMatrix {
         edges: &[(usize, usize, f64)],
     ) -> Result<Self, SolverError> {
         check_entries(n, edges)?;
-        let mut full = Vec::with_capacity(4 * edges.len() + n);
-        for i in 0..n {
-            full.push((i, i, 0.0));
+        // Straight into compressed columns (no triplet list): the diagonal first, then the
+        // neighbours, each column sorted and its duplicates summed.
+        let mut col_ptr = vec![0usize; n + 1];
+        for &(u, v, _) in edges {
+            if u != v {
+                col_ptr[u + 1] += 1;
+                col_ptr[v + 1] += 1;
+            }
+        }
+        for j in 0..n {
+            col_ptr[j + 1] += col_ptr[j] + 1;
+        }
+        let total = col_ptr[n];
+        let mut row_idx = vec![0usize; total];
+        let mut values = vec![0.0f64; total];
+        let mut next: Vec<usize> = col_ptr[..n].iter().map(|&p| p + 1).collect();
+        for j in 0..n {
+            row_idx[col_ptr[j]] = j;
         }
         for &(u, v, w) in edges {
             if u == v {
                 continue;
             }
-            full.push((u, v, -w));
-            full.push((v, u, -w));
-            full.push((u, u, w));
-            full.push((v, v, w));
+            for (a, b) in [(u, v), (v, u)] {
+                let p = next[a];
+                row_idx[p] = b;
+                values[p] = -w;
+                next[a] += 1;
+                values[col_ptr[a]] += w;
+            }
         }
-        Ok(build_csc(n, &full))
+        // Sort every column by row and merge duplicates, compacting in place.
+        let mut scratch: Vec<(usize, f64)> = Vec::new();
+        let mut out = 0usize;
+        let mut start = 0usize;
+        for j in 0..n {
+            let end = col_ptr[j + 1];
+            scratch.clear();
+            scratch.extend(
+                row_idx[start..end]
+                    .iter()
+                    .copied()
+                    .zip(values[start..end].iter().copied()),
+            );
+            scratch.sort_unstable_by_key(|e| e.0);
+            col_ptr[j] = out;
+            let mut k = 0;
+            while k < scratch.len() {
+                let (i, mut x) = scratch[k];
+                k += 1;
+                while k < scratch.len() && scratch[k].0 == i {
+                    x += scratch[k].1;
+                    k += 1;
+                }
+                row_idx[out] = i;
+                values[out] = x;
+                out += 1;
+            }
+            start = end;
+        }
+        col_ptr[n] = out;
+        row_idx.truncate(out);
+        values.truncate(out);
+        Ok(SymmetricMatrix {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        })
     }
 
     /// Diagonal matrix with the given entries.
@@ -309,6 +364,11 @@ impl SymmetricMatrix {
     /// Dimension `n`.
     pub fn n(&self) -> usize {
         self.n
+    }
+
+    /// Column pointers, row indices and values (full storage, rows sorted per column).
+    pub(crate) fn parts(&self) -> (&[usize], &[usize], &[f64]) {
+        (&self.col_ptr, &self.row_idx, &self.values)
     }
 
     /// Number of stored entries (full storage, both triangles).
@@ -594,7 +654,7 @@ impl Cholesky {
     /// `1e14`, i.e. the matrix is numerically singular (e.g. a Laplacian
     /// without constraints).
     pub fn factor(a: &SymmetricMatrix) -> Result<Self, SolverError> {
-        Self::factor_cow(Cow::Borrowed(a), Self::auto_precision(a))
+        Self::factor_cow(Cow::Borrowed(a), Self::auto_precision(a), None)
     }
 
     fn auto_precision(a: &SymmetricMatrix) -> Precision {
@@ -609,18 +669,31 @@ impl Cholesky {
     /// otherwise).
     pub fn factor_owned(a: SymmetricMatrix) -> Result<Self, SolverError> {
         let precision = Self::auto_precision(&a);
-        Self::factor_cow(Cow::Owned(a), precision)
+        Self::factor_cow(Cow::Owned(a), precision, None)
     }
 
     /// Factors `a` in the given precision (see [`Cholesky::factor`]).
     pub fn factor_with(a: SymmetricMatrix, precision: Precision) -> Result<Self, SolverError> {
-        Self::factor_cow(Cow::Owned(a), precision)
+        Self::factor_cow(Cow::Owned(a), precision, None)
+    }
+
+    /// [`Cholesky::factor_owned`] with a fill-reducing ordering given by the caller
+    /// (`perm[k]` is the unknown numbered `k`; ignored unless it has length `n`) instead of
+    /// approximate minimum degree.
+    pub fn factor_ordered(a: SymmetricMatrix, perm: &[usize]) -> Result<Self, SolverError> {
+        let precision = Self::auto_precision(&a);
+        Self::factor_cow(Cow::Owned(a), precision, Some(perm))
     }
 
     /// The factorization; a borrowed matrix is copied only when a mixed-precision factor
     /// keeps it.
-    fn factor_cow(a: Cow<'_, SymmetricMatrix>, precision: Precision) -> Result<Self, SolverError> {
+    fn factor_cow(
+        a: Cow<'_, SymmetricMatrix>,
+        precision: Precision,
+        perm: Option<&[usize]>,
+    ) -> Result<Self, SolverError> {
         let n = a.n;
+        let perm = perm.filter(|p| p.len() == n);
         if n == 0 {
             return Ok(Self {
                 n,
@@ -628,13 +701,34 @@ impl Cholesky {
                 factor: Factor::Double(Vec::new()),
             });
         }
+        let inverse: Option<Vec<usize>> = perm.map(|p| {
+            let mut inv = vec![0usize; n];
+            for (k, &v) in p.iter().enumerate() {
+                inv[v] = k;
+            }
+            inv
+        });
+        let ordering = match (perm, &inverse) {
+            (Some(p), Some(inv)) => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(p, inv, n))
+            }
+            _ => SymmetricOrdering::Amd,
+        };
+        let t_sym = std::time::Instant::now();
         let symbolic = factorize_symbolic_cholesky(
             a.as_faer().symbolic(),
             Side::Lower,
-            SymmetricOrdering::Amd,
+            ordering,
             Default::default(),
         )
         .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            eprintln!(
+                "symbolic {:.3} s (custom {})",
+                t_sym.elapsed().as_secs_f64(),
+                perm.is_some()
+            );
+        }
         let par = factor_par(n);
         let norm = a.norm_inf();
         let nnz_a = a.nnz();
@@ -893,6 +987,17 @@ impl DirichletSolver {
     /// → [`SolverError::NotPositiveDefinite`]. Having no free index at all is
     /// valid (solves just return the constrained values).
     pub fn new(l: &SymmetricMatrix, constrained: &[usize]) -> Result<Self, SolverError> {
+        Self::with_positions(l, constrained, None)
+    }
+
+    /// [`DirichletSolver::new`] for a matrix whose unknown `i` sits at `positions[i]` (a mesh
+    /// Laplacian): large free blocks are then ordered by
+    /// [`super::ordering::coordinate_nested_dissection`] instead of minimum degree.
+    pub fn with_positions(
+        l: &SymmetricMatrix,
+        constrained: &[usize],
+        positions: Option<&[[f64; 3]]>,
+    ) -> Result<Self, SolverError> {
         let n = l.n;
         let mut local = vec![0usize; n]; // 0 = free (temporarily), 1 = constrained
         for &c in constrained {
@@ -924,7 +1029,27 @@ impl DirichletSolver {
             }
         }
         let sub = l.principal_submatrix(&free, &flocal);
-        let factor = Cholesky::factor_owned(sub)?;
+        let factor = match positions.filter(|p| p.len() == n) {
+            Some(pos) if free.len() >= super::ordering::COORDINATE_ORDERING_MIN => {
+                let fpos: Vec<[f64; 3]> = free.iter().map(|&f| pos[f]).collect();
+                let t = std::time::Instant::now();
+                let perm = super::ordering::coordinate_nested_dissection(
+                    &fpos,
+                    super::ordering::Adjacency {
+                        col_ptr: &sub.col_ptr,
+                        row_idx: &sub.row_idx,
+                    },
+                );
+                if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                    eprintln!("coordinate ordering {:.3} s", t.elapsed().as_secs_f64());
+                }
+                match perm {
+                    Some(p) => Cholesky::factor_ordered(sub, &p)?,
+                    None => Cholesky::factor_owned(sub)?,
+                }
+            }
+            _ => Cholesky::factor_owned(sub)?,
+        };
         Ok(Self {
             n,
             constrained: constrained.to_vec(),

@@ -1,0 +1,290 @@
+//! Fill-reducing orderings for the Cholesky factor of a mesh Laplacian: nested dissection
+//! by coordinate planes.
+//!
+//! A surface mesh has small separators: a plane through the middle of a part cuts it along
+//! curves of `O(√n)` vertices. Nested dissection numbers such a separator after the two
+//! halves it splits, recursively (George 1973), so the factor's fill and flops are those of
+//! the separator tree. Planes come from the vertex positions (recursive coordinate
+//! bisection: the median along the longest side of the part's bounding box), which costs
+//! `O(n log n)` — far less than approximate minimum degree on large meshes — and needs no
+//! graph partitioner.
+//!
+//! The separator of a split is the set of vertices below the median with a neighbour above
+//! it (one side of the cut edges). Parts of at most [`LEAF_SIZE`] vertices are numbered in
+//! breadth-first order.
+
+/// Free unknowns from which [`crate::field::solver::DirichletSolver::with_positions`] uses
+/// this ordering.
+pub const COORDINATE_ORDERING_MIN: usize = 200_000;
+
+/// Parts at most this large are not dissected further.
+pub const LEAF_SIZE: usize = 48;
+
+/// The adjacency of a symmetric pattern in compressed-column form with full storage: the
+/// neighbours of `v` are the rows of column `v` other than `v` itself.
+#[derive(Debug, Clone, Copy)]
+pub struct Adjacency<'a> {
+    /// Column pointers (`n + 1` entries).
+    pub col_ptr: &'a [usize],
+    /// Row indices of every column.
+    pub row_idx: &'a [usize],
+}
+
+/// A nested-dissection ordering of the pattern `adj` whose unknown `i` sits at `pos[i]`:
+/// `perm[k]` is the unknown numbered `k`, a permutation of `0..n`. `None` when the lengths
+/// disagree or a position is not finite.
+pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Option<Vec<usize>> {
+    let n = adj.col_ptr.len().checked_sub(1)?;
+    if pos.len() != n || pos.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    enum Job {
+        Part(Vec<usize>),
+        Emit(Vec<usize>),
+    }
+    // part[v]: id of the part v is in (0 once numbered).
+    let mut part = vec![1u32; n];
+    let mut next_id = 1u32;
+    let mut order = Vec::with_capacity(n);
+    let mut queue = Vec::new();
+    let mut stack = vec![Job::Part((0..n).collect())];
+    while let Some(job) = stack.pop() {
+        let mut verts = match job {
+            Job::Emit(sep) => {
+                for &v in &sep {
+                    part[v] = 0;
+                }
+                order.extend(sep);
+                continue;
+            }
+            Job::Part(v) => v,
+        };
+        if verts.is_empty() {
+            continue;
+        }
+        let id = part[verts[0]];
+        if verts.len() <= LEAF_SIZE {
+            // Breadth-first within the leaf (component by component).
+            for &s in &verts {
+                if part[s] != id {
+                    continue;
+                }
+                part[s] = 0;
+                queue.clear();
+                queue.push(s);
+                let mut head = 0;
+                while head < queue.len() {
+                    let v = queue[head];
+                    head += 1;
+                    for &u in &adj.row_idx[adj.col_ptr[v]..adj.col_ptr[v + 1]] {
+                        if part[u] == id {
+                            part[u] = 0;
+                            queue.push(u);
+                        }
+                    }
+                }
+                order.extend_from_slice(&queue);
+            }
+            continue;
+        }
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for &v in &verts {
+            for k in 0..3 {
+                lo[k] = lo[k].min(pos[v][k]);
+                hi[k] = hi[k].max(pos[v][k]);
+            }
+        }
+        // Every axis whose extent is at least half the longest is tried; the smallest
+        // separator wins (either side of the cut edges).
+        let longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0f64, f64::max);
+        let mid = verts.len() / 2;
+        let mut best: Option<(Vec<usize>, Vec<usize>, Vec<usize>)> = None;
+        for axis in 0..3 {
+            if !(hi[axis] - lo[axis] >= 0.5 * longest) {
+                continue;
+            }
+            verts.select_nth_unstable_by(mid, |&a, &b| {
+                pos[a][axis].total_cmp(&pos[b][axis]).then(a.cmp(&b))
+            });
+            next_id = next_id.wrapping_add(1).max(1);
+            let up_id = next_id;
+            next_id = next_id.wrapping_add(1).max(1);
+            let low_id = next_id;
+            for &v in &verts[mid..] {
+                part[v] = up_id;
+            }
+            for &v in &verts[..mid] {
+                part[v] = low_id;
+            }
+            let touches = |v: usize, other: u32| {
+                adj.row_idx[adj.col_ptr[v]..adj.col_ptr[v + 1]]
+                    .iter()
+                    .any(|&u| part[u] == other)
+            };
+            let lower_cut: Vec<usize> = verts[..mid]
+                .iter()
+                .copied()
+                .filter(|&v| touches(v, up_id))
+                .collect();
+            let upper_cut: Vec<usize> = verts[mid..]
+                .iter()
+                .copied()
+                .filter(|&v| touches(v, low_id))
+                .collect();
+            let (sep_side, sep) = if upper_cut.len() < lower_cut.len() {
+                (1, upper_cut)
+            } else {
+                (0, lower_cut)
+            };
+            if best.as_ref().is_some_and(|b| b.2.len() <= sep.len()) {
+                for &v in &verts {
+                    part[v] = id;
+                }
+                continue;
+            }
+            next_id = next_id.wrapping_add(1).max(1);
+            let sep_id = next_id;
+            for &v in &sep {
+                part[v] = sep_id;
+            }
+            let keep = |v: &usize| part[*v] != sep_id;
+            let (a, b): (Vec<usize>, Vec<usize>) = if sep_side == 0 {
+                (
+                    verts[..mid].iter().copied().filter(keep).collect(),
+                    verts[mid..].to_vec(),
+                )
+            } else {
+                (
+                    verts[..mid].to_vec(),
+                    verts[mid..].iter().copied().filter(keep).collect(),
+                )
+            };
+            for &v in &verts {
+                part[v] = id;
+            }
+            best = Some((a, b, sep));
+        }
+        let Some((below, upper, sep)) = best else {
+            continue;
+        };
+        next_id = next_id.wrapping_add(1).max(1);
+        for &v in &below {
+            part[v] = next_id;
+        }
+        next_id = next_id.wrapping_add(1).max(1);
+        for &v in &upper {
+            part[v] = next_id;
+        }
+        next_id = next_id.wrapping_add(1).max(1);
+        for &v in &sep {
+            part[v] = next_id;
+        }
+        stack.push(Job::Emit(sep));
+        stack.push(Job::Part(upper));
+        stack.push(Job::Part(below));
+    }
+    Some(order)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::solver::{Cholesky, SymmetricMatrix};
+
+    /// A wavy `nx × ny` grid in space (a surface patch) and its 5-point Laplacian plus a
+    /// small shift (positive definite).
+    fn patch(nx: usize, ny: usize) -> (Vec<[f64; 3]>, SymmetricMatrix) {
+        let id = |x: usize, y: usize| y * nx + x;
+        let pos = (0..ny)
+            .flat_map(|y| {
+                (0..nx).map(move |x| {
+                    let (u, v) = (x as f64, y as f64);
+                    [u, v, 3.0 * (0.2 * u).sin() * (0.15 * v).cos()]
+                })
+            })
+            .collect();
+        let mut e = Vec::new();
+        for y in 0..ny {
+            for x in 0..nx {
+                if x + 1 < nx {
+                    e.push((id(x, y), id(x + 1, y), 1.0));
+                }
+                if y + 1 < ny {
+                    e.push((id(x, y), id(x, y + 1), 1.0));
+                }
+            }
+        }
+        let l = SymmetricMatrix::from_laplacian_edges(nx * ny, &e).expect("laplacian");
+        let l = l.add_diagonal(&vec![1e-3; nx * ny]).expect("shift");
+        (pos, l)
+    }
+
+    #[test]
+    fn ordering_is_a_permutation_ending_with_a_separator_and_solves_alike() {
+        let (nx, ny) = (90, 70);
+        let n = nx * ny;
+        let (pos, l) = patch(nx, ny);
+        let (c, r, _) = l.parts();
+        let adj = Adjacency {
+            col_ptr: c,
+            row_idx: r,
+        };
+        let p = coordinate_nested_dissection(&pos, adj).expect("ordering");
+        let mut seen = vec![false; n];
+        assert_eq!(p.len(), n);
+        assert!(p.iter().all(|&i| !std::mem::replace(&mut seen[i], true)));
+        // The last column numbered (the top separator, one grid line across the long side)
+        // disconnects the grid.
+        let top: std::collections::HashSet<usize> = p[n - ny..].iter().copied().collect();
+        let first = (0..n).find(|v| !top.contains(v)).unwrap_or(0);
+        let mut mark = vec![false; n];
+        let mut stack = vec![first];
+        mark[first] = true;
+        let mut count = 0;
+        while let Some(v) = stack.pop() {
+            count += 1;
+            for &u in &r[c[v]..c[v + 1]] {
+                if !mark[u] && !top.contains(&u) {
+                    mark[u] = true;
+                    stack.push(u);
+                }
+            }
+        }
+        assert!(count < n - ny, "the last {ny} vertices do not separate");
+        // Same solution as with minimum degree.
+        let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let x = Cholesky::factor_ordered(l.clone(), &p)
+            .expect("factor")
+            .solve(&b)
+            .expect("solve");
+        let y = Cholesky::factor(&l)
+            .expect("factor")
+            .solve(&b)
+            .expect("solve");
+        let d = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let m = y.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(d <= 1e-9 * m, "differs by {d} (max {m})");
+    }
+
+    #[test]
+    fn bad_positions_and_tiny_patterns() {
+        let (pos, l) = patch(4, 3);
+        let (c, r, _) = l.parts();
+        let adj = Adjacency {
+            col_ptr: c,
+            row_idx: r,
+        };
+        assert_eq!(coordinate_nested_dissection(&pos[..5], adj), None);
+        let mut nan = pos.clone();
+        nan[2][1] = f64::NAN;
+        assert_eq!(coordinate_nested_dissection(&nan, adj), None);
+        let mut p = coordinate_nested_dissection(&pos, adj).expect("ordering");
+        p.sort_unstable();
+        assert_eq!(p, (0..12).collect::<Vec<_>>());
+    }
+}
