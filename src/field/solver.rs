@@ -367,6 +367,7 @@ impl SymmetricMatrix {
     }
 
     /// Column pointers, row indices and values (full storage, rows sorted per column).
+    #[cfg(test)]
     pub(crate) fn parts(&self) -> (&[usize], &[usize], &[f64]) {
         (&self.col_ptr, &self.row_idx, &self.values)
     }
