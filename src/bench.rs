@@ -103,8 +103,10 @@ pub fn floor_seconds(mesh: &TriMesh) -> Result<f64, Error> {
     let l = laplacian(mesh, LaplacianKind::Clamped)
         .map_err(|e| Error::Field(crate::field::FieldError::Solver(e)))?;
     let n = mesh.vertex_count();
-    let solver = DirichletSolver::new(&l, &[0, n.saturating_sub(1)])
-        .map_err(|e| Error::Field(crate::field::FieldError::Solver(e)))?;
+    // The same solver (and fill-reducing ordering) as the harmonic field's.
+    let solver =
+        DirichletSolver::with_positions(&l, &[0, n.saturating_sub(1)], Some(mesh.positions()))
+            .map_err(|e| Error::Field(crate::field::FieldError::Solver(e)))?;
     let _ = solver
         .solve(&[0.0, 1.0], None)
         .map_err(|e| Error::Field(crate::field::FieldError::Solver(e)))?;
