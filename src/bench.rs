@@ -140,6 +140,7 @@ pub fn bench_mesh(mesh: &TriMesh, name: &str, runs: usize) -> Result<BenchRow, E
             bins: 30,
             d: 3.0,
             persistence: 0.0,
+            odd_caps: Default::default(),
         };
         pipeline::write_layout_outputs_with(&dir, mesh, &topo, &layout, &params, Some(&q), 0.0)?;
         let io = t_io.elapsed().as_secs_f64();

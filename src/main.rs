@@ -280,6 +280,12 @@ struct LayoutArgs {
     /// Rhombus size around saddles: D times the mean edge length.
     #[arg(long = "d", default_value_t = 3.0, value_name = "D")]
     d: f64,
+    /// Caps left with an odd number of corners (they cannot be split into quads): `pair`
+    /// (default: extra flow paths between odd caps; where that fails, the layout is refined
+    /// once by Catmull–Clark subdivision) or `subdivide` (always refine: every side halved,
+    /// every chart cut into quads from a centre; no octagons remain).
+    #[arg(long = "odd-caps", default_value = "pair", value_name = "MODE")]
+    odd_caps: topchart::chart::OddCaps,
 }
 
 #[derive(Args, Clone, Debug)]
@@ -562,6 +568,7 @@ fn layout_options(a: &LayoutArgs) -> Result<topchart::chart::LayoutOptions, Erro
     o.contours.a = a.a;
     o.contours.b = a.b;
     o.d = a.d;
+    o.odd_caps = a.odd_caps;
     Ok(o)
 }
 
@@ -584,6 +591,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
         persistence: cfg
             .persistence
             .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
+        odd_caps: lopts.odd_caps,
     };
     let total = t0.elapsed().as_secs_f64();
     pipeline::write_layout_outputs(out, &input.mesh, &topo, &layout, &params, total)?;
@@ -596,6 +604,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     if run.json {
         let v = serde_json::json!({
             "charts": layout.charts.len(), "quads": quads, "octagons": octagons,
+            "subdivided": layout.subdivision.is_some(),
             "refined_vertices": layout.mesh.vertex_count(),
             "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
                 "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
@@ -605,8 +614,13 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else if !run.quiet {
         println!(
-            "{mesh}: {} charts ({quads} quads, {octagons} octagons) on {} refined vertices",
+            "{mesh}: {} charts ({quads} quads, {octagons} octagons{}) on {} refined vertices",
             layout.charts.len(),
+            if layout.subdivision.is_some() {
+                "; refined by Catmull-Clark subdivision"
+            } else {
+                ""
+            },
             layout.mesh.vertex_count()
         );
         println!(
@@ -757,6 +771,7 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
             .cfg
             .persistence
             .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
+        odd_caps: job.lopts.odd_caps,
     };
     let t_write = std::time::Instant::now();
     pipeline::write_quad_outputs(job.out, &quad, &layout)?;
@@ -816,6 +831,7 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         "charts": layout.charts.len(),
         "quad_charts": layout.charts.len() - octagons,
         "octagons": octagons,
+        "subdivided": layout.subdivision.is_some(),
         "quads": quad.mesh.quads.len(),
         "vertices": quad.mesh.positions.len(),
         "edge_length": quad.edge_length,
@@ -855,10 +871,15 @@ fn print_remesh_summary(v: &serde_json::Value) {
         v["critical_points"]["saddles"],
     );
     println!(
-        "{} charts ({} quads, {} octagons) -> {} quads, {} vertices ({} irregular), edge length {:.4}",
+        "{} charts ({} quads, {} octagons{}) -> {} quads, {} vertices ({} irregular), edge length {:.4}",
         v["charts"],
         v["quad_charts"],
         v["octagons"],
+        if v["subdivided"] == true {
+            "; refined by Catmull-Clark subdivision"
+        } else {
+            ""
+        },
         v["quads"],
         v["vertices"],
         v["irregular_vertices"],

@@ -301,6 +301,11 @@ struct LayoutJson<'a> {
     critical_points: Vec<CriticalJson>,
     reeb_graph: ReebGraphJson<'a>,
     charts: Vec<ChartJson>,
+    /// Whether the layout was refined by Catmull–Clark subdivision (odd caps).
+    subdivided: bool,
+    /// The chartification before that refinement (only when `subdivided`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unrefined: Option<&'a crate::chart::Subdivision>,
     timings_s: serde_json::Value,
 }
 
@@ -355,6 +360,8 @@ pub struct LayoutParameters {
     pub d: f64,
     /// Persistence threshold used.
     pub persistence: f64,
+    /// What the layout did with caps of an odd number of corners (`pair` or `subdivide`).
+    pub odd_caps: crate::chart::OddCaps,
 }
 
 /// Writes `charts.ply` (refined mesh with vertex `f`, face `chart`) and `layout.json`.
@@ -452,6 +459,8 @@ pub fn write_layout_outputs_with(
                 }),
             })
             .collect(),
+        subdivided: layout.subdivision.is_some(),
+        unrefined: layout.subdivision.as_ref(),
         timings_s: {
             let mut t = serde_json::json!({
                 "field": topo.field_seconds,

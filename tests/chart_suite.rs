@@ -110,6 +110,7 @@ fn chart_and_check(
         bins: opts.contours.bins,
         d: opts.d,
         persistence: 0.0,
+        odd_caps: opts.odd_caps,
     };
     topchart::pipeline::write_layout_outputs(&dir, &m, &t, &l, &params, 0.0)
         .map_err(|e| e.to_string())?;
@@ -127,7 +128,9 @@ fn default_layouts_pass_the_checker_on_every_good_mesh() {
             "default",
         ) {
             Ok(r) => {
-                assert_eq!(r.octagons, r.saddles, "{}", g.file);
+                if r.unrefined.is_none() {
+                    assert_eq!(r.octagons, r.saddles, "{}", g.file);
+                }
                 println!(
                     "{}: {} charts ({} octagons), min/mean chart area {:.3}, min angle {:.3} deg",
                     g.file,
@@ -353,6 +356,7 @@ fn monkey_saddle_layout_has_two_octagons() {
         bins: 30,
         d: 3.0,
         persistence: 0.0,
+        odd_caps: Default::default(),
     };
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();

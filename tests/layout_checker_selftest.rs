@@ -683,3 +683,95 @@ fn zero_area_triangle() {
         &["invariant 7", "face 0", &format!("chart {ch}"), "zero area"],
     );
 }
+
+/// Invariant 6 for a layout refined by Catmull–Clark subdivision (`"subdivided": true`): no
+/// octagons, the unrefined octagons are the saddles, one cap per extremum with at least 3
+/// sides, and `4 · quads + 8 · octagons + Σ cap_sides` charts.
+#[test]
+fn subdivided_layouts() {
+    let input = cube_input();
+    let mut cube = Cube::new(3);
+    // The cube's 6 quads as the refinement of two caps with 3 sides each.
+    let mut c = cube.faces_case();
+    c.layout["subdivided"] = json!(true);
+    c.layout["unrefined"] = json!({"quads": 0, "octagons": 0, "cap_sides": [3, 3]});
+    let r = c.check("subdivided_valid", Some(&input)).unwrap();
+    assert_eq!(
+        r.unrefined,
+        Some(layout_check::Unrefined {
+            quads: 0,
+            octagons: 0,
+            cap_sides: vec![3, 3]
+        })
+    );
+    assert_eq!((r.charts, r.octagons), (6, 0));
+    // `"subdivided": false` is the usual rule.
+    let mut c = cube.faces_case();
+    c.layout["subdivided"] = json!(false);
+    assert_eq!(c.check("subdivided_false", None).unwrap().unrefined, None);
+    // Wrong chart count.
+    let mut c = cube.faces_case();
+    c.layout["subdivided"] = json!(true);
+    c.layout["unrefined"] = json!({"quads": 1, "octagons": 0, "cap_sides": [3, 3]});
+    c.expect_err(
+        "subdivided_count",
+        None,
+        &[
+            "invariant 6",
+            "6 charts after the subdivision",
+            "expected 10",
+        ],
+    );
+    // A cap with 2 sides.
+    c.layout["unrefined"] = json!({"quads": 0, "octagons": 0, "cap_sides": [2, 4]});
+    c.expect_err(
+        "subdivided_cap2",
+        None,
+        &["invariant 6", "cap 0 had 2 sides"],
+    );
+    // One cap for two extrema.
+    c.layout["unrefined"] = json!({"quads": 0, "octagons": 0, "cap_sides": [6]});
+    c.expect_err(
+        "subdivided_caps",
+        None,
+        &["invariant 6", "1 caps before the subdivision but 2 extrema"],
+    );
+    // A saddle, but no octagon before the subdivision.
+    let mut s = c.clone();
+    s.layout["unrefined"] = json!({"quads": 0, "octagons": 0, "cap_sides": [3, 3]});
+    s.layout["critical_points"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"vertex": 5, "kind": "saddle", "multiplicity": 1, "value": 0.5}));
+    s.expect_err(
+        "subdivided_saddles",
+        None,
+        &[
+            "invariant 6",
+            "0 octagon charts before the subdivision but 1 saddles",
+        ],
+    );
+    // Octagons left in a subdivided layout.
+    let mut o = octagon_case(&mut cube, true);
+    o.layout["subdivided"] = json!(true);
+    o.layout["unrefined"] = json!({"quads": 0, "octagons": 2, "cap_sides": [3, 3]});
+    o.expect_err(
+        "subdivided_octagons",
+        None,
+        &["invariant 6", "subdivided but has 2 octagon charts"],
+    );
+    // Schema: `unrefined` missing, `subdivided` not a boolean.
+    let mut c = cube.faces_case();
+    c.layout["subdivided"] = json!(true);
+    c.expect_err(
+        "subdivided_no_record",
+        None,
+        &["invariant 1", "\"unrefined\""],
+    );
+    c.layout["subdivided"] = json!("yes");
+    c.expect_err(
+        "subdivided_not_bool",
+        None,
+        &["invariant 1", "subdivided is not a boolean"],
+    );
+}

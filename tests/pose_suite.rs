@@ -439,6 +439,7 @@ fn a_layout_is_equivalent_to_itself_read_back_from_its_files() {
             bins: 30,
             d: 3.0,
             persistence: 0.0,
+            odd_caps: Default::default(),
         },
         0.0,
     )

@@ -203,6 +203,7 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
             .cfg
             .persistence
             .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind)),
+        odd_caps: case.layout.odd_caps,
     };
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
@@ -219,7 +220,9 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     )
     .map_err(|e| fail("write", e.to_string()))?;
     let lr = layout_check::check_layout(&out, Some(&input)).map_err(|e| fail("layout check", e))?;
-    if lr.octagons != lr.saddles {
+    // A layout refined by Catmull–Clark subdivision (odd caps that could not be paired) has no
+    // octagons; the checker verified its own rule (invariant 6).
+    if lr.unrefined.is_none() && lr.octagons != lr.saddles {
         return Err(fail(
             "layout check",
             format!("{} octagons for {} saddles", lr.octagons, lr.saddles),
@@ -237,8 +240,16 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     }
     let _ = std::fs::remove_dir_all(dir);
     Ok(format!(
-        "{what} -> {} charts, {} quads, {} irregular, orientation agreement {:.4}",
-        lr.charts, qr.quads, qr.irregular, qr.orientation_agreement
+        "{what} -> {} charts{}, {} quads, {} irregular, orientation agreement {:.4}",
+        lr.charts,
+        if lr.unrefined.is_some() {
+            " (subdivided)"
+        } else {
+            ""
+        },
+        qr.quads,
+        qr.irregular,
+        qr.orientation_agreement
     ))
 }
 
@@ -505,4 +516,44 @@ known_failure! {
     seed_3005_sliver_from_crowded_paths = 3005, "open: an embedding makes a near-degenerate triangle";
     seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
     seed_3027_separatrices_meeting_one_point = 3027, "open: both separatrices of a saddle meet one point";
+}
+
+/// Hunt (ignored; `TOPCHART_SEED`, `TOPCHART_CASES`): the seeds whose default layout (odd caps
+/// `pair`) falls back to a Catmull–Clark refinement because odd caps could not be paired.
+/// Chart stage only; prints one line per such seed.
+#[test]
+#[ignore = "hunt: TOPCHART_SEED=S TOPCHART_CASES=N"]
+fn hunt_odd_cap_fallbacks() {
+    let (first, cases) = (env_u64("TOPCHART_SEED", 0), env_u64("TOPCHART_CASES", 100));
+    let dir = common::tempdir("property-hunt");
+    let mut found = Vec::new();
+    for seed in first..first + cases {
+        let mut rng = GenRng(seed);
+        let genus = draw_genus(&mut rng);
+        let gen_opts = GenOptions::random(&mut rng, genus);
+        let Ok(g) = generate(rng.next_u64(), &gen_opts) else {
+            continue;
+        };
+        let input = dir.join(format!("hunt-{seed}.obj"));
+        if topchart::io::write_obj(&input, &g.soup.positions, &g.soup.triangles).is_err() {
+            continue;
+        }
+        let Ok(loaded) = topchart::pipeline::load(input.to_str().unwrap_or_default(), false) else {
+            continue;
+        };
+        let _ = std::fs::remove_file(&input);
+        let (cfg, layout_opts, _) = draw_options(&mut rng, &loaded.mesh);
+        let Ok(topo) = topchart::pipeline::topology(&loaded.mesh, &cfg) else {
+            continue;
+        };
+        match topchart::chart::build_layout(&loaded.mesh, &topo, &layout_opts) {
+            Ok(l) if l.subdivision.is_some() => {
+                println!("seed {seed}: subdivided {:?}", l.subdivision);
+                found.push(seed);
+            }
+            Ok(_) => {}
+            Err(e) => println!("seed {seed}: error {e}"),
+        }
+    }
+    println!("fallbacks: {found:?}");
 }

@@ -18,6 +18,10 @@
 //!    is traced with all earlier ones as barriers.
 //! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
 //!    corner.
+//! 5. When odd caps cannot all be paired (or with [`OddCaps::Subdivide`]), steps 3's pairing
+//!    and 4 are replaced by one step of Catmull–Clark refinement of the layout (the paper's
+//!    fallback, [`super::subdivide`]): every chart side is halved, every chart cut from a new
+//!    centre (a cap's: its extremum) to its side midpoints, so every chart becomes quads.
 //!
 //! The charts are the regions left by all curves; corners are the vertices where three or
 //! more curve edges meet, plus the cap centres.
@@ -37,6 +41,7 @@ use crate::trace::flow::{
 
 use super::curves::{CurveKind, Curves};
 use super::regions::Regions;
+use super::subdivide::{OddCaps, Subdivision};
 
 /// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
 pub const MIN_AREA: f64 = 1e-14;
@@ -50,13 +55,17 @@ const MAX_REORDERS: usize = 8;
 /// Name of the function attribute on the refined mesh.
 pub const F: &str = "f";
 
-/// Options of the chartification. Defaults: contours `a = 15`, `b = 85`, `n = 30`; `d = 3`.
+/// Options of the chartification. Defaults: contours `a = 15`, `b = 85`, `n = 30`; `d = 3`;
+/// odd caps [`OddCaps::Pair`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LayoutOptions {
     /// Contour placement.
     pub contours: ContourOptions,
     /// Rhombus size: `r = d · mean edge length` (paper's `d`).
     pub d: f64,
+    /// Caps with an odd number of corners: paired by extra paths (falling back to a
+    /// Catmull–Clark refinement of the layout where that fails), or always refined.
+    pub odd_caps: OddCaps,
 }
 
 impl Default for LayoutOptions {
@@ -64,6 +73,7 @@ impl Default for LayoutOptions {
         Self {
             contours: ContourOptions::default(),
             d: 3.0,
+            odd_caps: OddCaps::Pair,
         }
     }
 }
@@ -129,6 +139,10 @@ pub struct Layout {
     pub chart_seconds: f64,
     /// Seconds for T-junction removal and cap splitting.
     pub t_removal_seconds: f64,
+    /// When the layout was refined by Catmull–Clark subdivision (odd caps, see
+    /// [`super::subdivide`]): the chartification it was refined from. All charts are quads
+    /// then.
+    pub subdivision: Option<Subdivision>,
 }
 
 #[derive(Clone)]
@@ -962,13 +976,16 @@ pub fn build_layout(
     };
     // Rounds: pairing odd caps can leave a cap with 2 points (it had 1), and the two paths it
     // then gets change the parity of the caps they reach.
+    // With `subdivide` (asked for, or odd caps that cannot be paired) there is no pairing: the
+    // layout is refined by Catmull–Clark subdivision, which needs caps of 3 or more sides.
+    let mut subdivide = opts.odd_caps == OddCaps::Subdivide;
     for _round in 0..4 {
         for &node in &cap_nodes {
             let k = cap_points.get(&node).map_or(0, |p| p.len());
             if k == 0 {
                 // Four evenly spread: add one, then three in the largest gaps.
                 add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
-            } else if k == 2 {
+            } else if k == 2 || (subdivide && k == 1) {
                 add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
             }
         }
@@ -976,6 +993,9 @@ pub fn build_layout(
         // caps the flow reaches (breadth-first over dry runs); each hop fixes the parity of its
         // start and flips that of its end.
         for _ in 0..4 * cap_nodes.len() + 4 {
+            if subdivide {
+                break;
+            }
             let count =
                 |n: usize, cp: &BTreeMap<usize, Vec<VertexId>>| cp.get(&n).map_or(0, |p| p.len());
             let odd: Vec<usize> = cap_nodes
@@ -1038,16 +1058,32 @@ pub fn build_layout(
                 }
             }
             let Some((start, hop, dense)) = route else {
-                return Err(fail(format!(
-                    "cap of vertex {} has an odd number of corners and its flow reaches no other odd cap",
+                // The cap of vertex `first` has an odd number of corners and its flow reaches
+                // no other odd cap: Catmull–Clark refinement instead.
+                debug_note(format_args!(
+                    "cap of vertex {} cannot be paired: Catmull-Clark refinement",
                     reeb.nodes[first].vertex
-                )));
+                ));
+                subdivide = true;
+                break;
             };
-            add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense)?;
+            // A pairing path that cannot be embedded leaves the caps as they were, refined.
+            let before = b.clone();
+            let kept = cap_points.clone();
+            if let Err(e) = add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense) {
+                debug_note(format_args!(
+                    "pairing failed ({e}): Catmull-Clark refinement"
+                ));
+                (b, cap_points) = (before, kept);
+                subdivide = true;
+                break;
+            }
         }
-        let short = cap_nodes
-            .iter()
-            .any(|n| cap_points.get(n).is_none_or(|p| p.len() == 2));
+        let short = cap_nodes.iter().any(|n| {
+            cap_points
+                .get(n)
+                .is_none_or(|p| p.len() == 2 || (subdivide && p.len() == 1))
+        });
         if !short {
             break;
         }
@@ -1064,12 +1100,33 @@ pub fn build_layout(
                 reeb.nodes[node].vertex
             )));
         }
-        if k % 2 == 1 || k < 4 {
+        if subdivide && k < 3 {
+            return Err(fail(format!(
+                "cap of vertex {} has {k} boundary corners (Catmull-Clark refinement needs 3 or more)",
+                reeb.nodes[node].vertex
+            )));
+        }
+        if !subdivide && (k % 2 == 1 || k < 4) {
             return Err(fail(format!(
                 "cap of vertex {} has {k} boundary corners (needs an even number >= 4)",
                 reeb.nodes[node].vertex
             )));
         }
+    }
+    if subdivide {
+        // Caps stay whole: the refinement splits them around their extrema.
+        let extrema: Vec<VertexId> = cap_nodes.iter().map(|&n| reeb.nodes[n].vertex).collect();
+        let sub = super::subdivide::refine(&mut b.mesh, &mut b.curves, &extrema)?;
+        let t_removal_seconds = t1.elapsed().as_secs_f64();
+        let mut layout = extract_charts(
+            b.mesh,
+            &b.curves,
+            &HashSet::new(),
+            chart_seconds,
+            t_removal_seconds,
+        )?;
+        layout.subdivision = Some(sub);
+        return Ok(layout);
     }
 
     // ---- Caps into quads: a ring of quads around a central patch ----
@@ -1743,5 +1800,13 @@ fn extract_charts(
         chart_of_face: regions.of_face,
         chart_seconds,
         t_removal_seconds,
+        subdivision: None,
     })
+}
+
+/// A line on stderr with `TOPCHART_DEBUG` set.
+fn debug_note(what: std::fmt::Arguments<'_>) {
+    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+        eprintln!("{what}");
+    }
 }

@@ -5,13 +5,16 @@
 //! - [`regions`]: faces grouped into regions bounded by curves.
 //! - [`disk`]: disk regions mapped to the unit disk; straight chords back on the surface.
 //! - [`layout`]: the algorithm end to end ([`build_layout`]).
+//! - [`subdivide`]: one step of Catmull–Clark refinement of a layout (the fallback for odd caps).
 //! - [`compare`]: structural equivalence of two layouts (isomorphic chart complexes).
 
 pub mod compare;
 pub mod curves;
 pub mod disk;
 pub mod regions;
+pub mod subdivide;
 
 pub mod layout;
 
 pub use layout::{Chart, ChartKind, Layout, LayoutError, LayoutOptions, build_layout};
+pub use subdivide::{OddCaps, Subdivision};

@@ -45,6 +45,13 @@
 //!    (boundary path between consecutive corners) of a chart is exactly one side of exactly
 //!    one neighbouring chart.
 //! 6. Number of octagon charts == sum of `multiplicity` over critical points of kind `saddle`.
+//!    When the layout was refined by Catmull–Clark subdivision (`"subdivided": true`; schema:
+//!    then `unrefined` is an object with integers `quads`, `octagons` and an array of integers
+//!    `cap_sides`; `subdivided`, when present, is a boolean), instead: there is no octagon
+//!    chart; `unrefined.octagons` == the saddles (with multiplicity); `cap_sides` has one entry
+//!    per critical point of kind maximum or minimum, each at least 3; and the number of charts
+//!    == `4 · quads + 8 · octagons + Σ cap_sides` (a quad becomes 4 quads, an octagon 8, a cap
+//!    with k sides k).
 //! 7. Every triangle of `charts.ply` has area `> 1e-14 * (bounding-box diagonal)^2`.
 #![allow(dead_code)]
 
@@ -107,9 +114,22 @@ pub struct ChartReport {
     pub side_neighbours: Vec<usize>,
 }
 
+/// The chartification a Catmull–Clark refinement started from (`unrefined` in layout.json).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Unrefined {
+    /// Quad charts.
+    pub quads: usize,
+    /// Octagon charts.
+    pub octagons: usize,
+    /// Sides of every cap.
+    pub cap_sides: Vec<usize>,
+}
+
 /// Summary of a valid layout.
 #[derive(Clone, Debug)]
 pub struct LayoutReport {
+    /// With `"subdivided": true`: the layout before the refinement.
+    pub unrefined: Option<Unrefined>,
     /// Number of charts.
     pub charts: usize,
     /// Number of quad charts.
@@ -199,6 +219,7 @@ struct Layout {
     genus: i64,
     critical: Vec<Critical>,
     charts: Vec<ChartSpec>,
+    unrefined: Option<Unrefined>,
 }
 
 fn field<'a>(v: &'a Value, key: &str, ctx: &str) -> Result<&'a Value, String> {
@@ -351,6 +372,30 @@ fn parse_layout(text: &str) -> Result<Layout, String> {
             .collect::<Result<Vec<u64>, String>>()?;
         charts.push(ChartSpec { id, kind, corners });
     }
+    let subdivided = match root.get("subdivided") {
+        None => false,
+        Some(v) => v.as_bool().ok_or_else(|| {
+            format!("invariant 1: layout.json: subdivided is not a boolean (got {v})")
+        })?,
+    };
+    let unrefined = if subdivided {
+        let u = field(&root, "unrefined", "the root (subdivided: true)")?;
+        let count = |key: &str| -> Result<usize, String> {
+            Ok(uint(field(u, key, "unrefined")?, &format!("unrefined.{key}"))? as usize)
+        };
+        let cap_sides = array(field(u, "cap_sides", "unrefined")?, "unrefined.cap_sides")?
+            .iter()
+            .enumerate()
+            .map(|(j, v)| uint(v, &format!("unrefined.cap_sides[{j}]")).map(|k| k as usize))
+            .collect::<Result<Vec<usize>, String>>()?;
+        Some(Unrefined {
+            quads: count("quads")?,
+            octagons: count("octagons")?,
+            cap_sides,
+        })
+    } else {
+        None
+    };
     Ok(Layout {
         input_vertices,
         input_faces,
@@ -358,6 +403,7 @@ fn parse_layout(text: &str) -> Result<Layout, String> {
         genus,
         critical,
         charts,
+        unrefined,
     })
 }
 
@@ -814,10 +860,50 @@ pub fn check_layout(dir: &Path, input: Option<&Path>) -> Result<LayoutReport, St
         .filter(|c| c.kind == "saddle")
         .map(|c| c.multiplicity)
         .sum();
-    if octagons as u64 != saddles {
-        return Err(format!(
-            "invariant 6: {octagons} octagon charts but {saddles} saddles (with multiplicity)"
-        ));
+    match &layout.unrefined {
+        None => {
+            if octagons as u64 != saddles {
+                return Err(format!(
+                    "invariant 6: {octagons} octagon charts but {saddles} saddles (with multiplicity)"
+                ));
+            }
+        }
+        Some(u) => {
+            if octagons != 0 {
+                return Err(format!(
+                    "invariant 6: the layout is subdivided but has {octagons} octagon charts"
+                ));
+            }
+            if u.octagons as u64 != saddles {
+                return Err(format!(
+                    "invariant 6: {} octagon charts before the subdivision but {saddles} saddles (with multiplicity)",
+                    u.octagons
+                ));
+            }
+            let extrema = layout
+                .critical
+                .iter()
+                .filter(|c| c.kind == "maximum" || c.kind == "minimum")
+                .count();
+            if u.cap_sides.len() != extrema {
+                return Err(format!(
+                    "invariant 6: {} caps before the subdivision but {extrema} extrema",
+                    u.cap_sides.len()
+                ));
+            }
+            if let Some((i, &k)) = u.cap_sides.iter().enumerate().find(|(_, k)| **k < 3) {
+                return Err(format!(
+                    "invariant 6: cap {i} had {k} sides before the subdivision (needs at least 3)"
+                ));
+            }
+            let want = 4 * u.quads + 8 * u.octagons + u.cap_sides.iter().sum::<usize>();
+            if nc != want {
+                return Err(format!(
+                    "invariant 6: {nc} charts after the subdivision of {} quads, {} octagons and caps with {:?} sides (expected {want})",
+                    u.quads, u.octagons, u.cap_sides
+                ));
+            }
+        }
     }
 
     // ---- Invariant 7: no zero-area triangle; triangle quality.
@@ -882,6 +968,7 @@ pub fn check_layout(dir: &Path, input: Option<&Path>) -> Result<LayoutReport, St
     }
     let count_kind = |k: &str| layout.critical.iter().filter(|c| c.kind == k).count();
     Ok(LayoutReport {
+        unrefined: layout.unrefined.clone(),
         charts: nc,
         quads: nc - octagons,
         octagons,
