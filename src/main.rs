@@ -281,9 +281,10 @@ struct LayoutArgs {
     #[arg(long = "d", default_value_t = 3.0, value_name = "D")]
     d: f64,
     /// Caps left with an odd number of corners (they cannot be split into quads): `pair`
-    /// (default: extra flow paths between odd caps; where that fails, the layout is refined
-    /// once by Catmull–Clark subdivision) or `subdivide` (always refine: every side halved,
-    /// every chart cut into quads from a centre; no octagons remain).
+    /// (default: extra flow paths between odd caps; where that fails, or the caps cannot be
+    /// split, the layout is refined once by Catmull–Clark subdivision) or `subdivide` (always
+    /// refine: every side halved, every chart cut into quads from a centre; no octagons
+    /// remain).
     #[arg(long = "odd-caps", default_value = "pair", value_name = "MODE")]
     odd_caps: topchart::chart::OddCaps,
 }

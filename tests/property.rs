@@ -507,15 +507,29 @@ fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
 // Seed 3027: the two separatrices of a saddle reach its contour at one point. The others:
 // continuation or extra cap paths nest into one crowded spot (each new path takes the middle of
 // the gap left by earlier ones, so the gaps halve) until an embedding makes a sliver. Run them
-// with `--ignored`.
+// with `--ignored`. Seeds 2189, 2206 and 3005 of these hunts now pass by a Catmull–Clark
+// refinement (`seeds_2189_2206_3005_fall_back_to_catmull_clark_refinement`).
 known_failure! {
-    seed_2189_cap_spokes_sliver_near_a_contour_corner = 2189, "open: cap spokes make a near-degenerate triangle";
-    seed_2206_cap_spokes_sliver_near_a_contour_corner = 2206, "open: cap spokes make a near-degenerate triangle";
     seed_2051_extra_cap_paths_crowding_one_spot = 2051, "open: every extra cap path runs through one crowded spot";
     seed_2286_extra_cap_paths_crowding_one_spot = 2286, "open: every extra cap path runs through one crowded spot";
-    seed_3005_sliver_from_crowded_paths = 3005, "open: an embedding makes a near-degenerate triangle";
     seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
     seed_3027_separatrices_meeting_one_point = 3027, "open: both separatrices of a saddle meet one point";
+}
+
+/// Seeds 2189, 2206 (cap spokes make a near-degenerate triangle near a contour corner) and
+/// 3005 (an embedding makes one after crowded paths): the caps, split the usual way, leave a
+/// triangle below the area limit, so the default (`--odd-caps pair`) falls back to a
+/// Catmull–Clark refinement of the layout before the cap splits (measured 2026-12-13), which
+/// passes both checkers. Not an odd-cap pairing failure: a hunt of seeds 0–2999 found no layout
+/// whose odd caps could not be paired. Should a change upstream (paths, cap splits) make one of
+/// these seeds succeed without the refinement, the `subdivided` assertion goes, the seed stays.
+#[test]
+fn seeds_2189_2206_3005_fall_back_to_catmull_clark_refinement() {
+    for seed in [2189, 2206, 3005] {
+        let dir = common::tempdir(&format!("property-fallback-{seed}"));
+        let out = run_case(seed, &dir).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert!(out.contains("(subdivided)"), "seed {seed}: {out}");
+    }
 }
 
 /// Hunt (ignored; `TOPCHART_SEED`, `TOPCHART_CASES`): the seeds whose default layout (odd caps

@@ -18,10 +18,11 @@
 //!    is traced with all earlier ones as barriers.
 //! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
 //!    corner.
-//! 5. When odd caps cannot all be paired (or with [`OddCaps::Subdivide`]), steps 3's pairing
-//!    and 4 are replaced by one step of Catmull–Clark refinement of the layout (the paper's
-//!    fallback, [`super::subdivide`]): every chart side is halved, every chart cut from a new
-//!    centre (a cap's: its extremum) to its side midpoints, so every chart becomes quads.
+//! 5. When odd caps cannot all be paired, or the caps cannot be split (or with
+//!    [`OddCaps::Subdivide`]), the rest of step 3's pairing and step 4 are replaced by one
+//!    step of Catmull–Clark refinement of the layout (the paper's fallback,
+//!    [`super::subdivide`]): every chart side is halved, every chart cut from a new centre (a
+//!    cap's: its extremum) to its side midpoints, so every chart becomes quads.
 //!
 //! The charts are the regions left by all curves; corners are the vertices where three or
 //! more curve edges meet, plus the cap centres.
@@ -64,7 +65,8 @@ pub struct LayoutOptions {
     /// Rhombus size: `r = d · mean edge length` (paper's `d`).
     pub d: f64,
     /// Caps with an odd number of corners: paired by extra paths (falling back to a
-    /// Catmull–Clark refinement of the layout where that fails), or always refined.
+    /// Catmull–Clark refinement of the layout where that fails or the caps cannot be split),
+    /// or always refined.
     pub odd_caps: OddCaps,
 }
 
@@ -1088,6 +1090,15 @@ pub fn build_layout(
             break;
         }
     }
+    // Pairing rounds that ran out with odd caps left: refined instead.
+    let count = |n: &usize| cap_points.get(n).map_or(0, |p| p.len());
+    if !subdivide
+        && opts.odd_caps == OddCaps::Pair
+        && cap_nodes.iter().any(|n| count(n) % 2 == 1)
+        && cap_nodes.iter().all(|n| count(n) >= 3)
+    {
+        subdivide = true;
+    }
     for &node in &cap_nodes {
         let k = cap_points.get(&node).map_or(0, |p| p.len());
         let uniq: HashSet<u32> = cap_points
@@ -1113,21 +1124,15 @@ pub fn build_layout(
             )));
         }
     }
+    // Caps stay whole in a refinement: it splits them around their extrema.
+    let extrema: Vec<VertexId> = cap_nodes.iter().map(|&n| reeb.nodes[n].vertex).collect();
     if subdivide {
-        // Caps stay whole: the refinement splits them around their extrema.
-        let extrema: Vec<VertexId> = cap_nodes.iter().map(|&n| reeb.nodes[n].vertex).collect();
-        let sub = super::subdivide::refine(&mut b.mesh, &mut b.curves, &extrema)?;
-        let t_removal_seconds = t1.elapsed().as_secs_f64();
-        let mut layout = extract_charts(
-            b.mesh,
-            &b.curves,
-            &HashSet::new(),
-            chart_seconds,
-            t_removal_seconds,
-        )?;
-        layout.subdivision = Some(sub);
-        return Ok(layout);
+        return subdivided_layout(b, &extrema, chart_seconds, t1);
     }
+    // With `pair`, a layout whose caps cannot be split (or whose charts then fail) is refined
+    // instead, from the state before the cap splits; if that fails too, the first error stands.
+    let before_caps = (opts.odd_caps == OddCaps::Pair).then(|| b.clone());
+    let mut cap_failure = None;
 
     // ---- Caps into quads: a ring of quads around a central patch ----
     // In one Tutte embedding of the cap in the unit disk, centred on the extremum, every
@@ -1185,7 +1190,10 @@ pub fn build_layout(
                     eprintln!("ring split fell back: {e}");
                 }
                 b = snapshot;
-                split_cap_spokes(&mut b, center, c, &corners)?;
+                if let Err(e) = split_cap_spokes(&mut b, center, c, &corners) {
+                    cap_failure = Some(e);
+                    break;
+                }
             }
         }
     }
@@ -1197,13 +1205,43 @@ pub fn build_layout(
         .map(|&n| reeb.nodes[n].vertex.0)
         .filter(|v| !flat_centers.contains(v))
         .collect();
-    let layout = extract_charts(
+    let layout = match cap_failure {
+        Some(e) => Err(e),
+        None => extract_charts(
+            b.mesh,
+            &b.curves,
+            &centers,
+            chart_seconds,
+            t_removal_seconds,
+        ),
+    };
+    match (layout, before_caps) {
+        (Err(e), Some(before)) => {
+            debug_note(format_args!("{e}: Catmull-Clark refinement"));
+            subdivided_layout(before, &extrema, chart_seconds, t1).map_err(|_| e)
+        }
+        (layout, _) => layout,
+    }
+}
+
+/// The layout refined by Catmull–Clark subdivision ([`super::subdivide::refine`]) from the
+/// state with all flow paths and whole caps (`extrema`: their centres).
+fn subdivided_layout(
+    mut b: Builder,
+    extrema: &[VertexId],
+    chart_seconds: f64,
+    t1: std::time::Instant,
+) -> Result<Layout, LayoutError> {
+    let sub = super::subdivide::refine(&mut b.mesh, &mut b.curves, extrema)?;
+    let t_removal_seconds = t1.elapsed().as_secs_f64();
+    let mut layout = extract_charts(
         b.mesh,
         &b.curves,
-        &centers,
+        &HashSet::new(),
         chart_seconds,
         t_removal_seconds,
     )?;
+    layout.subdivision = Some(sub);
     Ok(layout)
 }
 

@@ -34,7 +34,7 @@ use crate::trace::embed::{EmbedOptions, embed_polyline};
 
 use super::curves::{CurveKind, Curves, key};
 use super::disk::{DiskMap, chord_cones};
-use super::layout::LayoutError;
+use super::layout::{LayoutError, MIN_AREA};
 use super::regions::Regions;
 
 /// What the chartification does with caps whose number of corners stays odd (a cap can only
@@ -42,8 +42,9 @@ use super::regions::Regions;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OddCaps {
-    /// Pair odd caps by extra flow paths between them; where that fails, refine the layout
-    /// once by Catmull–Clark subdivision (the default).
+    /// Pair odd caps by extra flow paths between them; where that fails, or the caps then
+    /// cannot be split into quads (or the charts after the cap splits fail), refine the layout
+    /// once by Catmull–Clark subdivision instead (the default).
     #[default]
     Pair,
     /// Always refine the layout once by Catmull–Clark subdivision (no pairing): every chart
@@ -220,13 +221,21 @@ pub fn refine(
             let mut faces = regions.faces[*r as usize].clone();
             faces.sort_unstable_by_key(|f| f.0);
             let known = mesh.face_count();
+            // Triangles of the chart below the limit already (made by earlier curves) are not
+            // this split's to fix: chart extraction reports them.
+            let sliver = |mesh: &TriMesh, f: FaceId| !(mesh.face_area(f) > MIN_AREA * diag2);
+            let before: HashSet<u32> = faces
+                .iter()
+                .filter(|&&f| sliver(mesh, f))
+                .map(|f| f.0)
+                .collect();
             let result = split_chart(mesh, curves, faces.clone(), *apex, marks, *r, attempt[j])
                 .and_then(|()| {
                     let new = (known..mesh.face_count()).map(FaceId::new);
                     match faces
                         .into_iter()
                         .chain(new)
-                        .find(|&f| !(mesh.face_area(f) > super::layout::MIN_AREA * diag2))
+                        .find(|&f| sliver(mesh, f) && !before.contains(&f.0))
                     {
                         Some(f) => Err(fail(format!(
                             "subdivision of chart {r}: a near-degenerate triangle ({f}, area \
