@@ -1,7 +1,7 @@
 //! One step of Catmull–Clark refinement of a chartification (paper §4.4): the fallback for
 //! caps with an odd number of corners.
 //!
-//! The paper: "In case [odd] caps arise, a valid chartification can always be produced by
+//! The paper: "In case \[odd\] caps arise, a valid chartification can always be produced by
 //! refining the chartification with a step of Catmull-Clark subdivision (i.e. halving all the
 //! chart sides and adding one new vertex per chart)." [`refine`] does this on the layout
 //! curves before chart extraction, with the caps still unsplit:
@@ -108,7 +108,7 @@ const ATTEMPTS: [(bool, f64); 4] = [
 
 /// A side's midpoint may be an existing interior vertex of the side within this fraction of an
 /// edge from half the side's arc length; a split edge is split at least this fraction of it
-/// from either end (see [`midpoint`]).
+/// from either end (see `midpoint`).
 pub const MIDPOINT_SNAP: f64 = 0.25;
 
 /// A side's midpoint lies within this fraction of the side's length from half its arc length.
