@@ -124,7 +124,7 @@ fn subdivided_layouts_pass_both_checkers() {
                     q.hausdorff
                 );
                 // Not asserted > 0 as for the default layouts (measured 2026-12-13: sphere
-                // 0.306, cactus -0.002, torus -0.012, eight -0.059, horse -0.018): halving makes
+                // 0.306, cactus 0.111, torus 0.061, eight -0.059, horse -0.018): halving makes
                 // thin charts thinner, and cap quads have a flat corner where a flow path
                 // meets the contour (and, on caps of 16 sides, 22.5° at the extremum). A floor
                 // catches maps gone badly wrong.

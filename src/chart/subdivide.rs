@@ -13,11 +13,14 @@
 //!    split; see `midpoint`), so no sliver is made.
 //! 2. **Charts**: every chart with `k` sides (quads and octagons; caps, any `k ≥ 3`) now has
 //!    `2k` boundary marks alternating old corner, midpoint. It is mapped to the unit disk
-//!    ([`DiskMap::centred`]: the marks evenly spread on the circle, then Möbius maps of the
+//!    (the Tutte map of [`DiskMap::new`], boundary by arc length; on a retry,
+//!    [`DiskMap::centred`]: the marks evenly spread on the circle, then Möbius maps of the
 //!    boundary move the centre to the origin) and cut by straight chords from its centre to
 //!    the `k` midpoints. A cap's centre is its extremum; any other chart gets a new vertex
 //!    where its arc-length Tutte map has the origin (the barycentre of the triangle there, a
-//!    face split). Chords from one point of a convex map to distinct boundary points cannot
+//!    face split). The arc-length map comes first: with it the worst scaled Jacobian of the
+//!    quad meshes was higher (cactus 0.11 instead of −0.002, torus 0.06 instead of −0.01) and
+//!    horse needed no retry. Chords from one point of a convex map to distinct boundary points cannot
 //!    cross; each snaps only inside its own cone of directions (as cap spokes do), so the
 //!    snapped ones cannot either.
 //!
@@ -96,14 +99,15 @@ impl Subdivision {
 }
 
 /// The ways a chart's split is tried, in turn: whether its map has the boundary marks evenly
-/// spread and the centre moved to the origin (else the plain map, boundary by arc length),
+/// spread and the centre moved to the origin (else the plain map, boundary by arc length;
+/// tried first),
 /// and how close (fraction of an edge) a chord's crossing must come to a vertex inside the
 /// chord's cone to go through it instead.
 const ATTEMPTS: [(bool, f64); 4] = [
-    (true, super::disk::CHORD_SNAP),
-    (true, 0.2),
     (false, super::disk::CHORD_SNAP),
     (false, 0.2),
+    (true, super::disk::CHORD_SNAP),
+    (true, 0.2),
 ];
 
 /// A side's midpoint may be an existing interior vertex of the side within this fraction of an
