@@ -203,6 +203,7 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
             .cfg
             .persistence
             .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind)),
+        odd_caps: case.layout.odd_caps,
     };
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
@@ -219,7 +220,9 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     )
     .map_err(|e| fail("write", e.to_string()))?;
     let lr = layout_check::check_layout(&out, Some(&input)).map_err(|e| fail("layout check", e))?;
-    if lr.octagons != lr.saddles {
+    // A layout refined by Catmull–Clark subdivision (odd caps that could not be paired) has no
+    // octagons; the checker verified its own rule (invariant 6).
+    if lr.unrefined.is_none() && lr.octagons != lr.saddles {
         return Err(fail(
             "layout check",
             format!("{} octagons for {} saddles", lr.octagons, lr.saddles),
@@ -237,8 +240,16 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     }
     let _ = std::fs::remove_dir_all(dir);
     Ok(format!(
-        "{what} -> {} charts, {} quads, {} irregular, orientation agreement {:.4}",
-        lr.charts, qr.quads, qr.irregular, qr.orientation_agreement
+        "{what} -> {} charts{}, {} quads, {} irregular, orientation agreement {:.4}",
+        lr.charts,
+        if lr.unrefined.is_some() {
+            " (subdivided)"
+        } else {
+            ""
+        },
+        qr.quads,
+        qr.irregular,
+        qr.orientation_agreement
     ))
 }
 
@@ -496,13 +507,67 @@ fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
 // Seed 3027: the two separatrices of a saddle reach its contour at one point. The others:
 // continuation or extra cap paths nest into one crowded spot (each new path takes the middle of
 // the gap left by earlier ones, so the gaps halve) until an embedding makes a sliver. Run them
-// with `--ignored`.
+// with `--ignored`. Seeds 2189, 2206 and 3005 of these hunts now pass by a Catmull–Clark
+// refinement (`seeds_2189_2206_3005_fall_back_to_catmull_clark_refinement`).
 known_failure! {
-    seed_2189_cap_spokes_sliver_near_a_contour_corner = 2189, "open: cap spokes make a near-degenerate triangle";
-    seed_2206_cap_spokes_sliver_near_a_contour_corner = 2206, "open: cap spokes make a near-degenerate triangle";
     seed_2051_extra_cap_paths_crowding_one_spot = 2051, "open: every extra cap path runs through one crowded spot";
     seed_2286_extra_cap_paths_crowding_one_spot = 2286, "open: every extra cap path runs through one crowded spot";
-    seed_3005_sliver_from_crowded_paths = 3005, "open: an embedding makes a near-degenerate triangle";
     seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
     seed_3027_separatrices_meeting_one_point = 3027, "open: both separatrices of a saddle meet one point";
+}
+
+/// Seeds 2189, 2206 (cap spokes make a near-degenerate triangle near a contour corner) and
+/// 3005 (an embedding makes one after crowded paths): the caps, split the usual way, leave a
+/// triangle below the area limit, so the default (`--odd-caps pair`) falls back to a
+/// Catmull–Clark refinement of the layout before the cap splits (measured 2026-12-13), which
+/// passes both checkers. Not an odd-cap pairing failure: a hunt of seeds 0–2999 found no layout
+/// whose odd caps could not be paired. Should a change upstream (paths, cap splits) make one of
+/// these seeds succeed without the refinement, the `subdivided` assertion goes, the seed stays.
+#[test]
+fn seeds_2189_2206_3005_fall_back_to_catmull_clark_refinement() {
+    for seed in [2189, 2206, 3005] {
+        let dir = common::tempdir(&format!("property-fallback-{seed}"));
+        let out = run_case(seed, &dir).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert!(out.contains("(subdivided)"), "seed {seed}: {out}");
+    }
+}
+
+/// Hunt (ignored; `TOPCHART_SEED`, `TOPCHART_CASES`): the seeds whose default layout (odd caps
+/// `pair`) falls back to a Catmull–Clark refinement because odd caps could not be paired.
+/// Chart stage only; prints one line per such seed.
+#[test]
+#[ignore = "hunt: TOPCHART_SEED=S TOPCHART_CASES=N"]
+fn hunt_odd_cap_fallbacks() {
+    let (first, cases) = (env_u64("TOPCHART_SEED", 0), env_u64("TOPCHART_CASES", 100));
+    let dir = common::tempdir("property-hunt");
+    let mut found = Vec::new();
+    for seed in first..first + cases {
+        let mut rng = GenRng(seed);
+        let genus = draw_genus(&mut rng);
+        let gen_opts = GenOptions::random(&mut rng, genus);
+        let Ok(g) = generate(rng.next_u64(), &gen_opts) else {
+            continue;
+        };
+        let input = dir.join(format!("hunt-{seed}.obj"));
+        if topchart::io::write_obj(&input, &g.soup.positions, &g.soup.triangles).is_err() {
+            continue;
+        }
+        let Ok(loaded) = topchart::pipeline::load(input.to_str().unwrap_or_default(), false) else {
+            continue;
+        };
+        let _ = std::fs::remove_file(&input);
+        let (cfg, layout_opts, _) = draw_options(&mut rng, &loaded.mesh);
+        let Ok(topo) = topchart::pipeline::topology(&loaded.mesh, &cfg) else {
+            continue;
+        };
+        match topchart::chart::build_layout(&loaded.mesh, &topo, &layout_opts) {
+            Ok(l) if l.subdivision.is_some() => {
+                println!("seed {seed}: subdivided {:?}", l.subdivision);
+                found.push(seed);
+            }
+            Ok(_) => {}
+            Err(e) => println!("seed {seed}: error {e}"),
+        }
+    }
+    println!("fallbacks: {found:?}");
 }
