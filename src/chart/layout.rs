@@ -7,6 +7,8 @@
 //!    side of `s` with a single contour `C1` meet it at `p1`, `p2`; stepping `r = d · mean edge
 //!    length` along `C1` either way gives `a, b` and `a', b'`, and the flow paths from these
 //!    four points into the saddle region end on the other contours at four more corners.
+//!    Separatrices that merge (steepest PL paths can run down one valley) meet `C1` at one
+//!    point: the second is then traced again with the first as a barrier.
 //!    When a dry run of some corner's continuation (step 3) is blocked, the rhombus is
 //!    rebuilt with its sides cut from paths traced on to the caps (so each side ends where it
 //!    can go on) and with other sizes.
@@ -15,9 +17,11 @@
 //!    four (traced to the caps they flow to), caps with two get two more, and caps with an odd
 //!    count are paired through extra paths (routed over the caps that dry runs from their
 //!    contours reach). Flow paths never cross or touch each other: each
-//!    is traced with all earlier ones as barriers.
-//! 4. **Caps** are split into quads around their extremum by spokes to every other boundary
-//!    corner.
+//!    is traced with all earlier ones as barriers, keeping at least [`MIN_GAP`] of the mean
+//!    edge from them where it can.
+//! 4. **Caps** are split into quads around their extremum by a ring of quads (or, where it
+//!    does not fit, by spokes to every other boundary corner — the even-numbered ones, or the
+//!    others when those make a sliver).
 //!
 //! The charts are the regions left by all curves; corners are the vertices where three or
 //! more curve edges meet, plus the cap centres.
@@ -40,6 +44,11 @@ use super::regions::Regions;
 
 /// Smallest triangle area a layout may contain, relative to the squared bounding-box diagonal.
 pub const MIN_AREA: f64 = 1e-14;
+
+/// Flow paths keep at least this fraction of the mean input edge length from earlier ones
+/// where they can ([`FlowOptions::min_gap`]): paths pushed one beside the other along a valley
+/// would otherwise take ever smaller fractions of ever shorter split edges, until a sliver.
+pub const MIN_GAP: f64 = 0.05;
 
 /// How many start points an extra path from a cap is tried from.
 const EXTRA_PATH_TRIES: usize = 4;
@@ -142,6 +151,8 @@ struct Builder {
     embed: EmbedOptions,
     /// The squared bounding-box diagonal (splits never change the bounding box).
     diag2: f64,
+    /// [`FlowOptions::min_gap`] of every flow path: [`MIN_GAP`] of the mean input edge.
+    min_gap: f64,
 }
 
 fn fail(s: impl Into<String>) -> LayoutError {
@@ -186,6 +197,7 @@ impl Builder {
     fn barriers(&self, allow: &[VertexId]) -> FlowOptions {
         let mut o = FlowOptions {
             max_steps: 1_000_000,
+            min_gap: self.min_gap,
             ..FlowOptions::default()
         };
         for ch in &self.curves.chains {
@@ -391,6 +403,69 @@ impl Builder {
         }
     }
 
+    /// The separatrix of saddle `s` starting with its edge to `u` (traced with `opts` down or
+    /// up to contour `c1`): the arc-length position of its end on `c1` and its points from `u`.
+    fn separatrix_end(
+        &self,
+        s: VertexId,
+        u: VertexId,
+        dir: Direction,
+        c1: usize,
+        opts: &FlowOptions,
+    ) -> Result<(f64, Vec<SurfacePoint>), LayoutError> {
+        let stops1 = self.contour_stops(&[c1]);
+        let (end, points) = if stops1.vertices.contains(u) {
+            // The saddle touches its contour: the separatrix ends after one edge.
+            (
+                FlowEnd::Stop(SurfacePoint::Vertex(u)),
+                vec![SurfacePoint::Vertex(u)],
+            )
+        } else {
+            let path = trace_flow(
+                &self.mesh,
+                self.f(),
+                SurfacePoint::Vertex(u),
+                dir,
+                &stops1,
+                opts,
+            )?;
+            (path.end, path.points)
+        };
+        let end = match end {
+            FlowEnd::Stop(p) => p,
+            FlowEnd::Critical(v) => {
+                return Err(fail(format!(
+                    "separatrix of saddle {s} reached critical vertex {v} before its contour"
+                )));
+            }
+        };
+        let pos = match end {
+            SurfacePoint::Vertex(v) => self.position_on_contour(c1, v),
+            SurfacePoint::Edge(h, t) => {
+                let (x, y) = (self.mesh.from(h), self.mesh.to(h));
+                match (
+                    self.position_on_contour(c1, x),
+                    self.position_on_contour(c1, y),
+                ) {
+                    (Some(px), Some(py)) => {
+                        let vs = self.contour_vertices(c1);
+                        let len = self.arclength(vs)[vs.len()];
+                        let d = (py - px).rem_euclid(len);
+                        if d < len / 2.0 {
+                            Some(px + t * d)
+                        } else {
+                            Some(py + (1.0 - t) * (len - d))
+                        }
+                    }
+                    _ => None,
+                }
+            }
+            SurfacePoint::Face(..) => None,
+        }
+        .ok_or_else(|| fail(format!("separatrix of saddle {s} missed its contour")))?;
+        Ok((pos, points))
+    }
+
     /// Arc-length position of vertex `v` on contour `c`.
     fn position_on_contour(&self, c: usize, v: VertexId) -> Option<f64> {
         let vs = self.contour_vertices(c);
@@ -487,6 +562,7 @@ pub fn build_layout(
         saddles,
         embed: EmbedOptions::default(),
         diag2,
+        min_gap: MIN_GAP * mesh.mean_edge_length(),
     };
     let mean_edge = mesh.mean_edge_length();
 
@@ -595,63 +671,63 @@ pub fn build_layout(
                 wedges.len()
             )));
         }
-        let stops1 = b.contour_stops(&[c1]);
         let mut ps: Vec<f64> = Vec::new();
+        let mut first_path: Vec<SurfacePoint> = Vec::new();
         for &(w0, w1) in &wedges {
             let h = steepest_neighbor(&b.mesh, &f, s, to_single, Some((ring[w0], ring[w1])))
                 .ok_or_else(|| fail(format!("no steepest edge at saddle {s}")))?;
             let u = b.mesh.to(h);
-            let end = if stops1.vertices.contains(u) {
-                // The saddle touches its contour: the separatrix ends after one edge.
-                FlowEnd::Stop(SurfacePoint::Vertex(u))
-            } else {
-                trace_flow(
-                    &b.mesh,
-                    &f,
-                    SurfacePoint::Vertex(u),
-                    to_single,
-                    &stops1,
-                    &FlowOptions::default(),
-                )?
-                .end
-            };
-            let end = match end {
-                FlowEnd::Stop(p) => p,
-                FlowEnd::Critical(v) => {
-                    return Err(fail(format!(
-                        "separatrix of saddle {s} reached critical vertex {v} before its contour"
-                    )));
-                }
-            };
-            // Arc-length position of the end point on C1.
-            let pos = match end {
-                SurfacePoint::Vertex(v) => b.position_on_contour(c1, v),
-                SurfacePoint::Edge(h, t) => {
-                    let (x, y) = (b.mesh.from(h), b.mesh.to(h));
-                    match (b.position_on_contour(c1, x), b.position_on_contour(c1, y)) {
-                        (Some(px), Some(py)) => {
-                            let vs = b.contour_vertices(c1);
-                            let len = b.arclength(vs)[vs.len()];
-                            let d = (py - px).rem_euclid(len);
-                            if d < len / 2.0 {
-                                Some(px + t * d)
-                            } else {
-                                Some(py + (1.0 - t) * (len - d))
-                            }
-                        }
-                        _ => None,
-                    }
-                }
-                SurfacePoint::Face(..) => None,
+            let (pos, points) = b.separatrix_end(s, u, to_single, c1, &FlowOptions::default())?;
+            if first_path.is_empty() {
+                first_path = points;
             }
-            .ok_or_else(|| fail(format!("separatrix of saddle {s} missed its contour")))?;
             ps.push(pos);
         }
         let vs = b.contour_vertices(c1).to_vec();
         let len = b.arclength(&vs)[vs.len()];
+        let apart = |ps: &[f64]| {
+            let gap = (ps[1] - ps[0]).rem_euclid(len);
+            gap.min(len - gap)
+        };
+        if apart(&ps) < 1e-12 * len {
+            // Steepest paths of a PL function can merge (both separatrices running down one
+            // valley), but flow paths never merge: the second separatrix is traced again with
+            // the first as a barrier (embedded in a copy of the mesh; splits keep arc lengths
+            // on the contour), so it runs beside it and meets the contour at its own point.
+            let h = steepest_neighbor(
+                &b.mesh,
+                &f,
+                s,
+                to_single,
+                Some((ring[wedges[1].0], ring[wedges[1].1])),
+            )
+            .ok_or_else(|| fail(format!("no steepest edge at saddle {s}")))?;
+            let u = b.mesh.to(h);
+            let mut copy = b.clone();
+            let points: Vec<SurfacePoint> = std::iter::once(SurfacePoint::Vertex(s))
+                .chain(first_path.iter().copied())
+                .collect();
+            let chain = crate::trace::embed::embed_polyline(&mut copy.mesh, &points, &copy.embed)?;
+            copy.curves.sync(&copy.mesh);
+            let mut o = FlowOptions::default();
+            for w in chain.windows(2) {
+                o.barrier_edges.insert(w[0], w[1]);
+            }
+            for &v in &chain {
+                o.barrier_vertices.insert(v);
+            }
+            if let Ok((pos, _)) = copy.separatrix_end(s, u, to_single, c1, &o) {
+                ps[1] = pos;
+            }
+            if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                eprintln!(
+                    "separatrices of saddle {s} merged; retraced apart: {:.3e} of the contour",
+                    apart(&ps) / len
+                );
+            }
+        }
         let (p1, p2) = (ps[0].rem_euclid(len), ps[1].rem_euclid(len));
-        let gap = (p2 - p1).rem_euclid(len);
-        let gap = gap.min(len - gap);
+        let gap = apart(&ps);
         if gap < 1e-12 * len {
             return Err(fail(format!(
                 "both separatrices of saddle {s} meet one point"
@@ -750,14 +826,18 @@ pub fn build_layout(
                 .and_then(|chain| {
                     // Faces only get smaller: a sliver now fails the layout later anyway, so it
                     // counts as blocked (this path is moved to the front and all are retraced).
-                    match b.sliver_at(&chain) {
-                        Some(f) => Err(fail(format!(
-                            "embedding made a near-degenerate triangle ({f}, area {:.3e} of the \
-                         squared bounding-box diagonal)",
-                            b.mesh.face_area(f) / b.diag2
-                        ))),
-                        None => Ok(chain),
+                    let Some(f) = b.sliver_at(&chain) else {
+                        return Ok(chain);
+                    };
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!("continuation from {x} made a sliver");
+                        debug_sliver(&b.mesh, &b.curves, f);
                     }
+                    Err(fail(format!(
+                        "embedding made a near-degenerate triangle ({f}, area {:.3e} of the \
+                         squared bounding-box diagonal)",
+                        b.mesh.face_area(f) / b.diag2
+                    )))
                 });
             let chain = match traced {
                 Ok(chain) => chain,
@@ -892,6 +972,10 @@ pub fn build_layout(
             .flow(x, dir_out(node), &stops, &o, CurveKind::Flow)
             .map_err(|e| fail(format!("extra path from cap vertex {x}: {e}")))?;
         if let Some(f) = b.sliver_at(&chain) {
+            if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                eprintln!("extra path from {x} made a sliver");
+                debug_sliver(&b.mesh, &b.curves, f);
+            }
             return Err(fail(format!(
                 "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
                  bounding-box diagonal)",
@@ -1127,8 +1211,16 @@ pub fn build_layout(
                 if std::env::var_os("TOPCHART_DEBUG").is_some() {
                     eprintln!("ring split fell back: {e}");
                 }
-                b = snapshot;
-                split_cap_spokes(&mut b, center, c, &corners)?;
+                // Spokes to every other corner; when those to the even-numbered corners fail
+                // (e.g. one grazes a contour vertex next to its corner), to the others.
+                b = snapshot.clone();
+                if let Err(e) = split_cap_spokes(&mut b, center, c, &corners, false) {
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!("spokes to even corners failed: {e}");
+                    }
+                    b = snapshot;
+                    split_cap_spokes(&mut b, center, c, &corners, true).map_err(|_| e)?;
+                }
             }
         }
     }
@@ -1470,15 +1562,7 @@ fn split_cap_ring(
         }
     }
     // Exact chords may pass very close to vertices: no sliver below the layout's limit.
-    let (lo, hi) = b.mesh.bounding_box();
-    let diag2 = (0..3)
-        .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
-        .sum::<f64>();
-    if let Some(&f) = faces
-        .faces
-        .iter()
-        .find(|&&f| !(b.mesh.face_area(f) > MIN_AREA * diag2))
-    {
+    if let Some(f) = cap_sliver(b, &faces) {
         return Err(fail(format!(
             "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
         )));
@@ -1486,20 +1570,46 @@ fn split_cap_ring(
     Ok(())
 }
 
+/// A face of the cap with area at most [`MIN_AREA`] of the squared bounding-box diagonal.
+fn cap_sliver(b: &Builder, faces: &CapFaces) -> Option<FaceId> {
+    let min = MIN_AREA * b.diag2;
+    faces
+        .faces
+        .iter()
+        .copied()
+        .find(|&f| !(b.mesh.face_area(f) > min))
+}
+
 /// Splits a cap by spokes from the extremum to every other corner (the paper's split), as
-/// chords of one centred map, each snapping only inside its own cone.
+/// chords of one centred map, each snapping only inside its own cone: to the even-numbered
+/// corners, or with `odd` to the others.
 fn split_cap_spokes(
     b: &mut Builder,
     center: VertexId,
     c: usize,
     corners: &[VertexId],
+    odd: bool,
 ) -> Result<(), LayoutError> {
-    let spokes: Vec<VertexId> = corners.iter().step_by(2).copied().collect();
+    let spokes: Vec<VertexId> = corners
+        .iter()
+        .skip(usize::from(odd))
+        .step_by(2)
+        .copied()
+        .collect();
     let mut faces = CapFaces::new(b, center, c);
     let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, &spokes)?;
     let cones = super::disk::chord_cones(apex, &targets);
     for (i, &p) in spokes.iter().enumerate() {
         embed_cap_chord(b, center, &mut uv, center, p, Some(cones[i]), &mut faces)?;
+    }
+    // A spoke into a corner whose boundary the centred map squeezes (a short contour edge next
+    // to it, on the side Möbius maps compress) grazes the neighbouring contour vertex.
+    if let Some(f) = cap_sliver(b, &faces) {
+        return Err(fail(format!(
+            "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
+             bounding-box diagonal) in the spokes of the cap of vertex {center}",
+            b.mesh.face_area(f) / b.diag2
+        )));
     }
     Ok(())
 }
@@ -1666,6 +1776,9 @@ fn extract_charts(
         .face_ids()
         .find(|&f| !(mesh.face_area(f) > MIN_AREA * diag2))
     {
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            debug_sliver(&mesh, curves, f);
+        }
         return Err(fail(format!(
             "embedding made a near-degenerate triangle ({f}, area {:.3e} of the squared \
              bounding-box diagonal)",
@@ -1744,4 +1857,34 @@ fn extract_charts(
         chart_seconds,
         t_removal_seconds,
     })
+}
+
+/// Debug output (`TOPCHART_DEBUG`): the curves through the corners of a sliver face and those
+/// through the input face it lies in.
+fn debug_sliver(mesh: &TriMesh, curves: &Curves, f: FaceId) {
+    let vs = mesh.face_vertices(f);
+    let origin = mesh.face_origin(f);
+    let on = |v: VertexId| -> Vec<usize> {
+        (0..curves.chains.len())
+            .filter(|&i| curves.chains[i].vertices.contains(&v))
+            .collect()
+    };
+    let through: Vec<usize> = (0..curves.chains.len())
+        .filter(|&i| {
+            curves.chains[i].vertices.iter().any(|&x| {
+                mesh.outgoing(x)
+                    .any(|h| mesh.face_origin(mesh.face(h)) == origin)
+            })
+        })
+        .collect();
+    eprintln!(
+        "sliver {f} in input {origin}: corners {} on curves {:?}, {} on {:?}, {} on {:?}; curves \
+         through the input face: {through:?}",
+        vs[0],
+        on(vs[0]),
+        vs[1],
+        on(vs[1]),
+        vs[2],
+        on(vs[2])
+    );
 }

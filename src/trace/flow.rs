@@ -34,8 +34,12 @@
 //!
 //! Moves are tried in this order: first those ending at least `offset` (relative to the edge)
 //! away from barrier vertices — at least `(1 − offset) / 2` when both ends of the edge are
-//! barriers, i.e. near the middle of a gap between two paths — steepest first; then the others,
-//! farthest from the barrier first. Without barriers this is the plain steepest path.
+//! barriers, i.e. near the middle of a gap between two paths — and at least
+//! [`FlowOptions::min_gap`] (absolute) from them, steepest first; then the others, farthest from
+//! the barrier first. Without barriers this is the plain steepest path. The absolute floor
+//! matters where paths crowd: edges split by earlier paths get ever shorter, and each path
+//! pushed against the previous one would otherwise take a fixed fraction of an ever smaller gap,
+//! until embedding makes a sliver.
 //!
 //! # Search
 //!
@@ -414,7 +418,7 @@ pub const DEFAULT_OFFSET: f64 = 0.2;
 
 /// Options of [`trace_flow`].
 ///
-/// Defaults: no barriers, `max_steps = 100_000`, `snap = 0.02`, `offset = 0.2`.
+/// Defaults: no barriers, `max_steps = 100_000`, `snap = 0.02`, `offset = 0.2`, `min_gap = 0`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlowOptions {
     /// Vertices the path may not pass through (earlier paths, saddles) unless they are stops.
@@ -437,6 +441,10 @@ pub struct FlowOptions {
     /// interval (and of the edge) from its ends; moves ending closer than this to a barrier
     /// vertex are tried last (clamped to `[0.01, 0.5]`).
     pub offset: f64,
+    /// Moves ending on an edge closer than this (absolute distance along the edge) to a
+    /// barrier vertex are tried last too, however long the edge: a floor under the relative
+    /// `offset`, so paths pushed one beside the other keep apart (0 for none).
+    pub min_gap: f64,
 }
 
 impl Default for FlowOptions {
@@ -449,6 +457,7 @@ impl Default for FlowOptions {
             max_steps: DEFAULT_MAX_STEPS,
             snap: DEFAULT_FLOW_SNAP,
             offset: DEFAULT_OFFSET,
+            min_gap: 0.0,
         }
     }
 }
@@ -1171,7 +1180,13 @@ impl Ctx<'_> {
                     } else {
                         self.offset
                     };
-                    if d < safe { d } else { f64::INFINITY }
+                    // Nor closer than `min_gap` (absolute): edges split by earlier paths get
+                    // ever shorter, and relative offsets alone would let paths crowd without
+                    // bound.
+                    let close = d.is_finite()
+                        && self.opts.min_gap > 0.0
+                        && d * m.edge_length(h) < self.opts.min_gap;
+                    if d < safe || close { d } else { f64::INFINITY }
                 }
                 _ => f64::INFINITY,
             };
