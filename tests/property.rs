@@ -48,7 +48,12 @@ const SHARDS: u64 = 4;
 /// then had 0 chart/quad errors (6 before: 2 odd caps, 2 caps with 2 corners, 1 chart with 6
 /// corners, 1 near-degenerate triangle); seeds 2000–2299 had 4, all "embedding made a
 /// near-degenerate triangle": 2 from cap spokes (seeds 2189, 2206), 2 from extra cap paths
-/// whose every start point runs through one crowded spot (seeds 2051, 2286).
+/// whose every start point runs through one crowded spot (seeds 2051, 2286). Seeds 3000–3119 had
+/// 3 (3005, 3087 slivers, 3027 merged separatrices).
+///
+/// After the fixes of 2026-12-13 (seeds-robust: separatrices retraced apart, spokes to the other
+/// corners, `chart::layout::MIN_GAP`; regression tests below): seeds 1000–1199 0 errors, seeds
+/// 2000–2299 0, seeds 3000–3119 1 (seed 3087, still open, see the ignored test at the bottom).
 pub const KNOWN_FAILURES: &[(u64, &str)] = &[];
 
 /// With `TOPCHART_ALLOW_LAYOUT_ERRORS=1`, clear errors of the chart and quad stages (not
@@ -488,21 +493,53 @@ fn seed_1067_extra_cap_path_making_a_near_degenerate_triangle() {
     regression(1067);
 }
 
+/// Seed 3027 (wider hunt): `both separatrices of saddle vertex 2204 meet one point` — the two
+/// steepest descents from the saddle's lower wedges merged in a valley (steepest PL paths can
+/// merge) and reached its contour at one point; fixed by tracing the second separatrix again
+/// with the first as a barrier when they meet the contour at one point.
+#[test]
+fn seed_3027_separatrices_merging_in_a_valley() {
+    regression(3027);
+}
+
+/// Seeds 2189 and 3005 (wider hunts): `embedding made a near-degenerate triangle` made by cap
+/// spokes (after the ring split fell back) — a spoke into a corner next to a short contour edge
+/// grazed the contour vertex there (the centred cap map squeezes the boundary on one side);
+/// fixed by checking the spokes for slivers and then trying spokes to the other corners.
+#[test]
+fn seeds_2189_3005_cap_spokes_grazing_a_contour_vertex_by_their_corner() {
+    for seed in [2189, 3005] {
+        regression(seed);
+    }
+}
+
+/// Seeds 2051, 2286 (wider hunt): `embedding made a near-degenerate triangle` made by extra
+/// cap paths — 20–28 paths ran one beside the other through one input face along a valley, each
+/// pushed against the previous one and taking a fixed fraction of the gap (of ever shorter split
+/// edges), until every extra path from the cap made a sliver there. Fixed by an absolute floor
+/// under the relative offsets: moves closer than `chart::layout::MIN_GAP` of the mean edge to an
+/// earlier path are tried last. Seed 2206: the same crowding brought 10 corners within a third
+/// of an edge of one cap contour and the cap's spokes made a sliver (`… cap spokes`); it needs
+/// the floor and the spokes to the other corners (both parities grazed before the floor).
+#[test]
+fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
+    for seed in [2051, 2206, 2286] {
+        regression(seed);
+    }
+}
+
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
-// Open: seeds of wider local hunts (TOPCHART_SEED=2000 TOPCHART_CASES=75, 300 cases: 4 fail;
-// TOPCHART_SEED=3000 TOPCHART_CASES=30, 120 cases: 3 fail) that still end in a clear error.
-// Seed 3027: the two separatrices of a saddle reach its contour at one point. The others:
-// continuation or extra cap paths nest into one crowded spot (each new path takes the middle of
-// the gap left by earlier ones, so the gaps halve) until an embedding makes a sliver. Run them
-// with `--ignored`.
+// Open: seeds of wider local hunts that still end in a clear error (TOPCHART_SEED=1000
+// TOPCHART_CASES=50, 200 cases: 0 fail; TOPCHART_SEED=2000 TOPCHART_CASES=75, 300 cases: 0 fail;
+// TOPCHART_SEED=3000 TOPCHART_CASES=30, 120 cases: 1 fails).
+// Seed 3087: 16 continuations (of four saddles) and every extra path from one cap pass within
+// 1e-4 of one earlier path's vertex (0.0015 of the mean edge; `MIN_GAP` only reorders moves, and
+// inside such a corridor no move keeps it). The cap's outflow runs through that corridor only: in
+// an experiment with the minimum gap made strict for extra paths, every one from the cap was
+// blocked, and no dry run from another cap reaches it, so the corridor would have to be kept
+// wide when the continuations are traced. Run it with `--ignored`.
 known_failure! {
-    seed_2189_cap_spokes_sliver_near_a_contour_corner = 2189, "open: cap spokes make a near-degenerate triangle";
-    seed_2206_cap_spokes_sliver_near_a_contour_corner = 2206, "open: cap spokes make a near-degenerate triangle";
-    seed_2051_extra_cap_paths_crowding_one_spot = 2051, "open: every extra cap path runs through one crowded spot";
-    seed_2286_extra_cap_paths_crowding_one_spot = 2286, "open: every extra cap path runs through one crowded spot";
-    seed_3005_sliver_from_crowded_paths = 3005, "open: an embedding makes a near-degenerate triangle";
     seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
-    seed_3027_separatrices_meeting_one_point = 3027, "open: both separatrices of a saddle meet one point";
 }
