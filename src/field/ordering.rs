@@ -169,6 +169,11 @@ pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Opt
             best = Some((a, b, sep));
         }
         let Some((below, upper, sep)) = best else {
+            // No axis tried (cannot happen with finite positions): number the part as is.
+            for &v in &verts {
+                part[v] = 0;
+            }
+            order.extend(verts);
             continue;
         };
         next_id = next_id.wrapping_add(1).max(1);
