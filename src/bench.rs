@@ -134,16 +134,12 @@ pub fn bench_mesh(mesh: &TriMesh, name: &str, runs: usize) -> Result<BenchRow, E
             true,
         )?;
         pipeline::write_quad_outputs(&dir, &q, &layout)?;
-        let params = pipeline::LayoutParameters {
-            field: topo.field.name.clone(),
-            laplacian: "clamped".into(),
-            a: 15.0,
-            b: 85.0,
-            bins: 30,
-            d: 3.0,
-            persistence: 0.0,
-            odd_caps: Default::default(),
-        };
+        let params = pipeline::LayoutParameters::new(
+            topo.field.name.clone(),
+            "clamped",
+            &Default::default(),
+            0.0,
+        );
         pipeline::write_layout_outputs_with(&dir, mesh, &topo, &layout, &params, Some(&q), 0.0)?;
         let io = t_io.elapsed().as_secs_f64();
         let total = t0.elapsed().as_secs_f64();

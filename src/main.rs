@@ -611,18 +611,13 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let topo = pipeline::topology(&input.mesh, &cfg)?;
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
-    let params = pipeline::LayoutParameters {
-        field: topo.field.name.clone(),
-        laplacian: fargs.laplacian_name(),
-        a: lopts.contours.a,
-        b: lopts.contours.b,
-        bins: lopts.contours.bins,
-        d: lopts.d,
-        persistence: cfg
-            .persistence
+    let params = pipeline::LayoutParameters::new(
+        topo.field.name.clone(),
+        fargs.laplacian_name(),
+        &lopts,
+        cfg.persistence
             .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
-        odd_caps: lopts.odd_caps,
-    };
+    );
     let total = t0.elapsed().as_secs_f64();
     pipeline::write_layout_outputs(out, &input.mesh, &topo, &layout, &params, total)?;
     let quads = layout
@@ -790,19 +785,14 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let mut expected: Vec<&str> = files.iter().map(String::as_str).collect();
     expected.extend(pictures.iter().map(String::as_str));
     pipeline::prepare_output_dir(job.out, &expected, job.force)?;
-    let params = pipeline::LayoutParameters {
-        field: topo.field.name.clone(),
-        laplacian: job.laplacian.clone(),
-        a: job.lopts.contours.a,
-        b: job.lopts.contours.b,
-        bins: job.lopts.contours.bins,
-        d: job.lopts.d,
-        persistence: job
-            .cfg
+    let params = pipeline::LayoutParameters::new(
+        topo.field.name.clone(),
+        job.laplacian.clone(),
+        &job.lopts,
+        job.cfg
             .persistence
             .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
-        odd_caps: job.lopts.odd_caps,
-    };
+    );
     let t_write = std::time::Instant::now();
     pipeline::write_quad_outputs(job.out, &quad, &layout)?;
     pipeline::write_layout_outputs_with(

@@ -364,6 +364,28 @@ pub struct LayoutParameters {
     pub odd_caps: crate::chart::OddCaps,
 }
 
+impl LayoutParameters {
+    /// The parameters of a layout built with `opts`, for the field named `field` with the
+    /// `laplacian` and the persistence threshold `persistence`.
+    pub fn new(
+        field: impl Into<String>,
+        laplacian: impl Into<String>,
+        opts: &crate::chart::LayoutOptions,
+        persistence: f64,
+    ) -> Self {
+        Self {
+            field: field.into(),
+            laplacian: laplacian.into(),
+            a: opts.contours.a,
+            b: opts.contours.b,
+            bins: opts.contours.bins,
+            d: opts.d,
+            persistence,
+            odd_caps: opts.odd_caps,
+        }
+    }
+}
+
 /// Writes `charts.ply` (refined mesh with vertex `f`, face `chart`) and `layout.json`.
 pub fn write_layout_outputs(
     dir: &Path,

@@ -102,16 +102,8 @@ fn chart_and_check(
     let t = topology(&m, cfg).map_err(|e| e.to_string())?;
     let l = topchart::chart::build_layout(&m, &t, opts).map_err(|e| e.to_string())?;
     let dir = tempdir(&format!("chart-{file}-{tag}"));
-    let params = topchart::pipeline::LayoutParameters {
-        field: t.field.name.clone(),
-        laplacian: "clamped".into(),
-        a: opts.contours.a,
-        b: opts.contours.b,
-        bins: opts.contours.bins,
-        d: opts.d,
-        persistence: 0.0,
-        odd_caps: opts.odd_caps,
-    };
+    let params =
+        topchart::pipeline::LayoutParameters::new(t.field.name.clone(), "clamped", opts, 0.0);
     topchart::pipeline::write_layout_outputs(&dir, &m, &t, &l, &params, 0.0)
         .map_err(|e| e.to_string())?;
     layout_check::check_layout(&dir, Some(&meshes_dir().join(file)))
@@ -348,16 +340,8 @@ fn monkey_saddle_layout_has_two_octagons() {
     let dir = tempdir("monkey");
     let input = dir.join("input.obj");
     topchart::io::write_obj(&input, m.positions(), &m.face_indices()).unwrap();
-    let params = topchart::pipeline::LayoutParameters {
-        field: "file".into(),
-        laplacian: "clamped".into(),
-        a: 15.0,
-        b: 85.0,
-        bins: 30,
-        d: 3.0,
-        persistence: 0.0,
-        odd_caps: Default::default(),
-    };
+    let params =
+        topchart::pipeline::LayoutParameters::new("file", "clamped", &Default::default(), 0.0);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     topchart::pipeline::write_layout_outputs(&out, &m, &t, &l, &params, 0.0).unwrap();

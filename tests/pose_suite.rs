@@ -426,16 +426,7 @@ fn a_layout_is_equivalent_to_itself_read_back_from_its_files() {
         &mesh,
         &topo,
         &layout,
-        &topchart::pipeline::LayoutParameters {
-            field: "harmonic".into(),
-            laplacian: "clamped".into(),
-            a: 15.0,
-            b: 85.0,
-            bins: 30,
-            d: 3.0,
-            persistence: 0.0,
-            odd_caps: Default::default(),
-        },
+        &topchart::pipeline::LayoutParameters::new("harmonic", "clamped", &Default::default(), 0.0),
         0.0,
     )
     .expect("write");

@@ -197,19 +197,14 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     };
     let quad =
         topchart::quad::quadrangulate(&layout, &qopts).map_err(|e| fail("quad", e.to_string()))?;
-    let params = LayoutParameters {
-        field: topo.field.name.clone(),
-        laplacian: "clamped".into(),
-        a: case.layout.contours.a,
-        b: case.layout.contours.b,
-        bins: case.layout.contours.bins,
-        d: case.layout.d,
-        persistence: case
-            .cfg
+    let params = LayoutParameters::new(
+        topo.field.name.clone(),
+        "clamped",
+        &case.layout,
+        case.cfg
             .persistence
             .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind)),
-        odd_caps: case.layout.odd_caps,
-    };
+    );
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
     topchart::pipeline::write_quad_outputs(&out, &quad, &layout)

@@ -723,21 +723,17 @@ impl Cholesky {
             Default::default(),
         )
         .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
-        if std::env::var_os("TOPCHART_DEBUG").is_some() {
-            eprintln!(
-                "symbolic {:.3} s (custom {})",
-                t_sym.elapsed().as_secs_f64(),
-                perm.is_some()
-            );
-        }
+        let t_sym = t_sym.elapsed().as_secs_f64();
         let par = factor_par(n);
         let norm = a.norm_inf();
         let nnz_a = a.nnz();
         let debug_on = std::env::var_os("TOPCHART_DEBUG").is_some();
+        let ordering = if perm.is_some() { "given" } else { "AMD" };
         let debug = |bytes: usize, scratch: usize| {
             if debug_on {
                 eprintln!(
-                    "cholesky: n {n}, nnz(A) {nnz_a}, nnz(L) {} ({} MB), scratch {} MB, {precision:?}",
+                    "cholesky: n {n}, nnz(A) {nnz_a}, nnz(L) {} ({} MB), scratch {} MB, {precision:?}, \
+                     {ordering} ordering, symbolic analysis {t_sym:.3} s",
                     symbolic.len_val(),
                     (symbolic.len_val() * bytes) >> 20,
                     scratch >> 20
