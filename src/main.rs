@@ -630,6 +630,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
         let v = serde_json::json!({
             "charts": layout.charts.len(), "quads": quads, "octagons": octagons,
             "subdivided": layout.subdivision.is_some(),
+            "d": layout.d,
             "refined_vertices": layout.mesh.vertex_count(),
             "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
                 "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
@@ -648,6 +649,12 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
             },
             layout.mesh.vertex_count()
         );
+        if layout.d != lopts.d {
+            println!(
+                "note: no valid layout at --d {}; built with d = {:.3}",
+                lopts.d, layout.d
+            );
+        }
         println!(
             "time: field {:.3} s, Reeb {:.3} s, charts {:.3} s, T-junction removal {:.3} s, total {:.3} s",
             topo.field_seconds,
@@ -852,6 +859,8 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         "quad_charts": layout.charts.len() - octagons,
         "octagons": octagons,
         "subdivided": layout.subdivision.is_some(),
+        "d": layout.d,
+        "d_requested": job.lopts.d,
         "quads": quad.mesh.quads.len(),
         "vertices": quad.mesh.positions.len(),
         "edge_length": quad.edge_length,
@@ -905,6 +914,13 @@ fn print_remesh_summary(v: &serde_json::Value) {
         v["irregular_vertices"],
         f(&v["edge_length"])
     );
+    if v["d"] != v["d_requested"] {
+        println!(
+            "note: no valid layout at --d {}; built with d = {:.3}",
+            v["d_requested"],
+            f(&v["d"])
+        );
+    }
     println!(
         "quality: |angle - 90| mean {:.1} deg, 95% {:.1} deg; min scaled Jacobian {:.3}; \
          Hausdorff distance {:.2}% of the diagonal",

@@ -433,6 +433,12 @@ pub fn write_layout_outputs_with(
         },
         parameters: {
             let mut p = serde_json::to_value(params).unwrap_or_default();
+            // The layout may have been built at another rhombus size than asked
+            // (`chart::layout::D_RETRIES`): "d" is the size used, "d_requested" the one asked.
+            if layout.d > 0.0 && layout.d != params.d {
+                p["d_requested"] = serde_json::json!(params.d);
+                p["d"] = serde_json::json!(layout.d);
+            }
             if let Some(q) = quad {
                 p["edge_length"] = serde_json::json!(q.edge_length);
                 p["smooth"] = serde_json::json!(q.smooth);

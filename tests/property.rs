@@ -238,14 +238,42 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     if qr.euler != chi {
         return Err(fail("quad check", format!("Euler {} != {chi}", qr.euler)));
     }
+    // layout.json records the rhombus size the layout was built with (a retry's, when the
+    // asked one failed) and, then, the asked one.
+    let json: serde_json::Value = std::fs::read_to_string(out.join("layout.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .ok_or_else(|| fail("layout check", "layout.json unreadable".into()))?;
+    let recorded = (
+        json["parameters"]["d"].as_f64(),
+        json["parameters"]["d_requested"].as_f64(),
+    );
+    let retried = layout.d != case.layout.d;
+    let expected = (Some(layout.d), retried.then_some(case.layout.d));
+    let same = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(x), Some(y)) => (x - y).abs() <= 1e-12 * y.abs().max(1.0),
+        (None, None) => true,
+        _ => false,
+    };
+    if !(same(recorded.0, expected.0) && same(recorded.1, expected.1)) {
+        return Err(fail(
+            "layout check",
+            format!("layout.json records (d, d_requested) {recorded:?}, built with {expected:?}"),
+        ));
+    }
     let _ = std::fs::remove_dir_all(dir);
     Ok(format!(
-        "{what} -> {} charts{}, {} quads, {} irregular, orientation agreement {:.4}",
+        "{what} -> {} charts{}{}, {} quads, {} irregular, orientation agreement {:.4}",
         lr.charts,
         if lr.unrefined.is_some() {
             " (subdivided)"
         } else {
             ""
+        },
+        if retried {
+            format!(" (retried at d {})", layout.d)
+        } else {
+            String::new()
         },
         qr.quads,
         qr.irregular,
@@ -537,24 +565,24 @@ fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
-// Open: seeds of wider local hunts that still end in a clear error (TOPCHART_SEED=1000
-// TOPCHART_CASES=50, 200 cases: 0 fail; TOPCHART_SEED=2000 TOPCHART_CASES=75, 300 cases: 0 fail;
-// TOPCHART_SEED=3000 TOPCHART_CASES=30, 120 cases: 1 fails).
-// Seed 3087: 16 continuations (of four saddles) and every extra path from one cap pass within
-// 1e-4 of one earlier path's vertex (0.0015 of the mean edge; `MIN_GAP` only reorders moves, and
-// inside such a corridor no move keeps it). The cap's outflow runs through that corridor only: in
-// an experiment with the minimum gap made strict for extra paths, every one from the cap was
-// blocked, and no dry run from another cap reaches it, so the corridor would have to be kept
-// wide when the continuations are traced. Run it with `--ignored`.
-// Seed 1538 (hunt TOPCHART_SEED=1200 TOPCHART_CASES=500, after the fixes above: 1 of 500
-// fails): `continuation from rhombus single-side corner …: flow path blocked by barriers after
-// 866 steps`. The same hunt found no seed whose layout falls back to the Catmull–Clark
-// refinement: seeds 1437, 1541, 1648, 2189, 2206 and 3005 did before the crowding and spoke
-// fixes, and now succeed without it (the refinement itself is tested with `--odd-caps
-// subdivide` in `tests/subdivide_suite.rs`).
-known_failure! {
-    seed_3087_sliver_from_crowded_paths = 3087, "open: an embedding makes a near-degenerate triangle";
-    seed_1538_continuation_blocked_by_barriers = 1538, "open: a continuation is blocked by barriers";
+/// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
+/// near-degenerate triangle` (3087: 16 continuations of four saddles and every extra path from
+/// one cap pass within 1e-4 of one earlier path's vertex, a corridor in which no move keeps
+/// `MIN_GAP`) and `continuation … flow path blocked by barriers after 866 steps` (1538). Both
+/// are flow paths crowded at the asked rhombus size `d`, which sets the distance between
+/// adjacent paths (paper §4.4); fixed by retrying the layout at the sizes of
+/// `chart::layout::D_RETRIES` (3087 succeeds at 0.75 d, 1538 at 1.33 d). The layout records the
+/// size it used: `layout.json` has "d" (used) and "d_requested" (asked) when they differ.
+#[test]
+fn seeds_3087_1538_crowded_paths_retried_at_another_rhombus_size() {
+    for seed in [3087u64, 1538] {
+        let dir = common::tempdir(&format!("property-retry-{seed}"));
+        let summary = run_case(seed, &dir).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert!(
+            summary.contains("(retried at d "),
+            "seed {seed}: expected a retried size: {summary}"
+        );
+    }
 }
 
 /// Hunt (ignored; `TOPCHART_SEED`, `TOPCHART_CASES`): the seeds whose default layout (odd caps

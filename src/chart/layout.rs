@@ -154,6 +154,9 @@ pub struct Layout {
     /// [`super::subdivide`]): the chartification it was refined from. All charts are quads
     /// then.
     pub subdivision: Option<Subdivision>,
+    /// The rhombus size factor it was built with: [`LayoutOptions::d`], or the retry of
+    /// [`D_RETRIES`] that succeeded where the asked size failed.
+    pub d: f64,
 }
 
 #[derive(Clone)]
@@ -550,6 +553,52 @@ pub fn build_layout(
     } else {
         (mesh, topo)
     };
+    // A flow path that cannot be traced or embedded at the asked rhombus size (paths crowded
+    // into one corridor, blocked by barriers, or a sliver) usually can at another: the paper's
+    // `d` sets the distance between adjacent flow paths. Retry a few other sizes before
+    // giving up; the layout records the size it was built with.
+    let first = match build_unfolded(mesh, topo, opts, t0) {
+        Ok(mut l) => {
+            l.d = opts.d;
+            return Ok(l);
+        }
+        Err(e) => e,
+    };
+    if !matches!(first, LayoutError::Trace(_) | LayoutError::Failed(_)) {
+        return Err(first);
+    }
+    for factor in D_RETRIES {
+        let o = LayoutOptions {
+            d: opts.d * factor,
+            ..*opts
+        };
+        match build_unfolded(mesh, topo, &o, t0) {
+            Ok(mut l) => {
+                debug_note(format_args!(
+                    "layout with d = {} failed ({first}); built with d = {}",
+                    opts.d, o.d
+                ));
+                l.d = o.d;
+                return Ok(l);
+            }
+            Err(e) => debug_note(format_args!("retry with d = {}: {e}", o.d)),
+        }
+    }
+    Err(first)
+}
+
+/// Factors of [`LayoutOptions::d`] [`build_layout`] retries with, in order, when the layout
+/// fails at the asked size.
+pub const D_RETRIES: [f64; 4] = [0.75, 1.33, 0.5, 2.0];
+
+/// [`build_layout`] at one rhombus size, on a mesh whose saddles are simple (`t0`: when the
+/// layout began, for its timings).
+fn build_unfolded(
+    mesh: &TriMesh,
+    topo: &Topology,
+    opts: &LayoutOptions,
+    t0: std::time::Instant,
+) -> Result<Layout, LayoutError> {
     let mut m = mesh.clone();
     m.set_attribute(F, topo.function.values.clone())
         .ok_or_else(|| fail("function length"))?;
@@ -1991,6 +2040,7 @@ fn extract_charts(
         chart_seconds,
         t_removal_seconds,
         subdivision: None,
+        d: 0.0,
     })
 }
 
