@@ -565,6 +565,18 @@ fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
+// Open: hunt TOPCHART_SEED=5000 TOPCHART_CASES=100 (400 cases, after the rhombus-size retries):
+// 3 fail with a clear error. Seed 5221: a continuation is blocked by barriers after 645 steps
+// at every retried size. Seed 5372: both separatrices of a saddle end so close on its contour
+// that the four rhombus corners snap onto fewer vertices at every size. Seed 5118: a height
+// field on a genus-1 mesh with two arms; 12.5% of the quads are oriented against the input
+// (the suite asserts 90%). Run them with `--ignored`.
+known_failure! {
+    seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
+    seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
+    seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
+}
+
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
 /// near-degenerate triangle` (3087: 16 continuations of four saddles and every extra path from
 /// one cap pass within 1e-4 of one earlier path's vertex, a corridor in which no move keeps
