@@ -1,6 +1,6 @@
 //! Diagnostics (not a test): where the quad mesh of a mesh has its worst elements.
 //!
-//! `cargo run --release --example quad_diag MESH [--quads N]` prints, for the quads with the
+//! `cargo run --release --example quad_diag MESH [--quads N] [--diameter]` prints, for the quads with the
 //! smallest scaled Jacobian after repair, their chart, chart kind and size, position in the
 //! chart's grid, vertex kinds, the scaled Jacobian before and after repair, the spread of the
 //! surface normals at their corners and the chart map's smallest area ratio.
@@ -24,7 +24,11 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(topchart::quad::DEFAULT_QUADS);
     let input = pipeline::load(path, false).expect("load");
-    let topo = pipeline::topology(&input.mesh, &FieldConfig::default()).expect("topology");
+    let mut cfg = FieldConfig::default();
+    if args.iter().any(|a| a == "--diameter") {
+        cfg.field.extrema = topchart::field::fields::ExtremaRule::Diameter;
+    }
+    let topo = pipeline::topology(&input.mesh, &cfg).expect("topology");
     let layout =
         topchart::chart::build_layout(&input.mesh, &topo, &Default::default()).expect("layout");
     let stretch = args
