@@ -33,7 +33,6 @@ macro_rules! print {
     };
 }
 
-use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
 use topchart::field::{Anchor, FieldKind, FieldOptions, LaplacianKind};
@@ -49,8 +48,8 @@ use topchart::topology::critical;
     long_about = "topchart turns a closed, connected, oriented triangle mesh into a layout of \
 4- and 8-sided charts driven by a scalar function (TopChart, after the paper \"TopChart: from \
 functions to quadrangulations\").\n\nMESH arguments are files (.obj .off .ply .stl) or \
-builtin:NAME for a generated shape (builtin:sphere, builtin:torus, builtin:tetrahedron, \
-builtin:octahedron). Vertex and face numbers in messages are 0-based positions in the file.\n\n\
+builtin:NAME for a generated shape (builtin:sphere, builtin:torus, builtin:bitorus, \
+builtin:cactus, builtin:tetrahedron, builtin:octahedron). Vertex and face numbers in messages are 0-based positions in the file.\n\n\
 Exit codes: 0 success, 2 invalid input or usage, 1 internal error (for `compare`: 1 means \
 not equivalent).",
     after_help = "Examples:\n  topchart info builtin:torus\n  topchart info horse.ply --json\n  \
@@ -252,15 +251,21 @@ struct RenderCmdArgs {
 struct QuadArgs {
     /// Target quad edge length in model units (every chain of opposite sides gets
     /// round(mean length / L) intervals, at least 1).
-    #[arg(long, value_name = "L", conflicts_with = "quads")]
+    #[arg(
+        long,
+        value_name = "L",
+        conflicts_with = "quads",
+        allow_negative_numbers = true
+    )]
     edge_length: Option<f64>,
     /// Aim at about N quads (the edge length is searched). Default: 3000.
     #[arg(long, value_name = "N")]
     quads: Option<usize>,
     /// Steps of tangential relaxation reprojected onto the input surface (layout corners
-    /// stay where they are).
-    #[arg(long, default_value_t = 0, value_name = "K")]
-    smooth: usize,
+    /// stay where they are); at most 1000.
+    #[arg(long, default_value_t = 0, value_name = "K",
+          value_parser = clap::value_parser!(u32).range(0..=1000))]
+    smooth: u32,
     /// Keep the raw grid of the chart maps: do not repair poorly shaped quads (by default,
     /// non-corner vertices of quads with scaled Jacobian below 0.3 are moved on the surface
     /// to raise it).
@@ -271,9 +276,10 @@ struct QuadArgs {
     #[arg(long, default_value_t = topchart::quad::DEFAULT_STRETCH_ITERATIONS, value_name = "K")]
     stretch_steps: usize,
     /// Rounds of error-driven refinement of the side counts under --quads (0: every chain
-    /// gets its rounded mean length over the edge length).
-    #[arg(long, default_value_t = topchart::quad::DEFAULT_REFINE_ROUNDS, value_name = "K")]
-    refine_rounds: usize,
+    /// gets its rounded mean length over the edge length); at most 64.
+    #[arg(long, default_value_t = topchart::quad::DEFAULT_REFINE_ROUNDS as u32, value_name = "K",
+          value_parser = clap::value_parser!(u32).range(0..=64))]
+    refine_rounds: u32,
 }
 
 /// Input and output of the commands that run the pipeline.
@@ -301,13 +307,28 @@ struct RunArgs {
 #[derive(Args, Clone, Debug)]
 struct LayoutArgs {
     /// Lower contour of each Reeb arc: the level below which A% of the arc's vertices lie.
-    #[arg(long = "a", default_value_t = 15.0, value_name = "A")]
+    #[arg(
+        long = "a",
+        default_value_t = 15.0,
+        value_name = "A",
+        allow_negative_numbers = true
+    )]
     a: f64,
     /// Upper contour of each Reeb arc: the level below which B% of the arc's vertices lie.
-    #[arg(long = "b", default_value_t = 85.0, value_name = "B")]
+    #[arg(
+        long = "b",
+        default_value_t = 85.0,
+        value_name = "B",
+        allow_negative_numbers = true
+    )]
     b: f64,
     /// Rhombus size around saddles: D times the mean edge length.
-    #[arg(long = "d", default_value_t = 3.0, value_name = "D")]
+    #[arg(
+        long = "d",
+        default_value_t = 3.0,
+        value_name = "D",
+        allow_negative_numbers = true
+    )]
     d: f64,
     /// Caps left with an odd number of corners (they cannot be split into quads): `pair`
     /// (default: extra flow paths between odd caps; where that fails, or the caps cannot be
@@ -339,7 +360,7 @@ struct FieldArgs {
     /// Cancel extremum-saddle pairs with persistence below EPS times the range of f.
     /// Default: 0.01 for height, eigen, distance and file fields; 0 (off) for harmonic and
     /// biharmonic.
-    #[arg(long, value_name = "EPS")]
+    #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
     persistence: Option<f64>,
     /// Extrema of harmonic/biharmonic fields when no --max/--min is given: `auto` (maximum
     /// on the most prominent protrusion tip, minima on the other tips; falls back to
@@ -352,7 +373,12 @@ struct FieldArgs {
     tips: usize,
     /// With --extrema auto: a tip's persistence in the average geodesic distance must be at
     /// least P times its range.
-    #[arg(long, default_value_t = 0.1, value_name = "P")]
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        value_name = "P",
+        allow_negative_numbers = true
+    )]
     prominence: f64,
     /// PLY vertex property read by --field file:PATH.ply.
     #[arg(long, default_value = "f", value_name = "NAME")]
@@ -526,6 +552,7 @@ fn field(run: &RunArgs, args: &FieldArgs) -> Result<ExitCode, Error> {
     let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
     let cfg = field_config(args)?;
     let input = pipeline::load(mesh, run.largest_component)?;
+    let cfg = pipeline::in_mesh_numbering(&cfg, &input.info)?;
     let topo = pipeline::topology(&input.mesh, &cfg)?;
     pipeline::prepare_output_dir(out, &["field.ply", "reeb.json"], run.force)?;
     pipeline::write_field_outputs(out, &input.mesh, &topo)?;
@@ -608,6 +635,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let cfg = field_config(fargs)?;
     let lopts = layout_options(largs)?;
     let input = pipeline::load(mesh, run.largest_component)?;
+    let cfg = pipeline::in_mesh_numbering(&cfg, &input.info)?;
     let topo = pipeline::topology(&input.mesh, &cfg)?;
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
@@ -693,10 +721,10 @@ fn quad_options(a: &QuadArgs) -> Result<topchart::quad::QuadOptions, Error> {
     };
     Ok(QuadOptions {
         density,
-        smooth: a.smooth,
+        smooth: a.smooth as usize,
         untangle: !a.no_repair,
         stretch_iterations: a.stretch_steps,
-        refine_rounds: a.refine_rounds,
+        refine_rounds: a.refine_rounds as usize,
     })
 }
 
@@ -765,7 +793,10 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let load_s = t0.elapsed().as_secs_f64();
     let progress = Progress::new(job.progress && input.mesh.face_count() >= LARGE_FACES);
     progress.stage("field, critical points and Reeb graph");
-    let topo = pipeline::topology(&input.mesh, &job.cfg)?;
+    let topo = pipeline::topology(
+        &input.mesh,
+        &pipeline::in_mesh_numbering(&job.cfg, &input.info)?,
+    )?;
     progress.stage("charts (contours, rhombi, flow paths, T-junction removal)");
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &job.lopts)?;
     progress.stage("quad mesh");
@@ -1021,7 +1052,7 @@ fn demo(args: &DemoArgs) -> Result<ExitCode, Error> {
                 smooth: 0,
                 no_repair: false,
                 stretch_steps: topchart::quad::DEFAULT_STRETCH_ITERATIONS,
-                refine_rounds: topchart::quad::DEFAULT_REFINE_ROUNDS,
+                refine_rounds: topchart::quad::DEFAULT_REFINE_ROUNDS as u32,
             })?,
             render: Some(size),
             progress: !args.quiet,

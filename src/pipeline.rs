@@ -68,6 +68,8 @@ impl Error {
         match self {
             Error::Io(_) | Error::Invalid(_) | Error::UnknownBuiltin(_) => true,
             Error::Field(e) => !matches!(e, FieldError::Solver(_)),
+            // A degenerate field (the user's choice of function) is the input's fault.
+            Error::Layout(crate::chart::LayoutError::DegenerateField { .. }) => true,
             Error::Reeb(_) | Error::Layout(_) => false,
             Error::Quad(e) => matches!(
                 e,
@@ -107,6 +109,52 @@ pub fn load(spec: &str, largest_component: bool) -> Result<Input, Error> {
     let (stats, analysis) = soup_stats(&soup);
     let (mesh, info) = TriMesh::from_analysis(&soup, &analysis, Default::default())?;
     Ok(Input { mesh, info, stats })
+}
+
+/// `cfg` with the vertex numbers it holds read as positions in the input file (what the CLI
+/// documents) turned into vertex numbers of the built mesh, which drops vertices no face
+/// uses (and, with `--largest-component`, the other components'): vertex anchors of
+/// `--max`/`--min`, and a user field with one value per file vertex (one value per mesh
+/// vertex is accepted as it is). A dropped or missing file vertex is an error naming it.
+pub fn in_mesh_numbering(cfg: &FieldConfig, info: &BuildInfo) -> Result<FieldConfig, Error> {
+    let n_mesh = info.vertex_to_file.len();
+    let n_file = n_mesh + info.unreferenced_vertices;
+    if n_file == n_mesh {
+        return Ok(cfg.clone());
+    }
+    let mut to_mesh = vec![u32::MAX; n_file];
+    for (m, &f) in info.vertex_to_file.iter().enumerate() {
+        if let Some(slot) = to_mesh.get_mut(f as usize) {
+            *slot = m as u32;
+        }
+    }
+    let map = |a: &Anchor| -> Result<Anchor, Error> {
+        match *a {
+            Anchor::Vertex(v) => match to_mesh.get(v) {
+                None => Err(Error::Field(FieldError::NoSuchVertex {
+                    vertex: v,
+                    count: n_file,
+                })),
+                Some(&u32::MAX) => Err(Error::Field(FieldError::UnusedVertex { vertex: v })),
+                Some(&m) => Ok(Anchor::Vertex(m as usize)),
+            },
+            p @ Anchor::Point(_) => Ok(p),
+        }
+    };
+    let mut out = cfg.clone();
+    out.field.maxima = cfg.field.maxima.iter().map(map).collect::<Result<_, _>>()?;
+    out.field.minima = cfg.field.minima.iter().map(map).collect::<Result<_, _>>()?;
+    if let FieldKind::Values(v) = &cfg.field.kind
+        && v.len() == n_file
+    {
+        out.field.kind = FieldKind::Values(
+            info.vertex_to_file
+                .iter()
+                .map(|&f| v.get(f as usize).copied().unwrap_or(f64::NAN))
+                .collect(),
+        );
+    }
+    Ok(out)
 }
 
 /// Field stage options: the field and its simplification.
@@ -216,6 +264,15 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
 /// Creates `dir` (and parents); refuses a directory that already holds any of `files`
 /// unless `force`.
 pub fn prepare_output_dir(dir: &Path, files: &[&str], force: bool) -> Result<(), Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::OutputDir {
+            path: dir.display().to_string(),
+            error: std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "it exists and is not a directory",
+            ),
+        });
+    }
     if !force && files.iter().any(|f| dir.join(f).exists()) {
         return Err(Error::OutputExists(dir.display().to_string()));
     }

@@ -350,3 +350,40 @@ fn monkey_saddle_layout_has_two_octagons() {
     assert!(saddles >= 2);
     assert_eq!(r.octagons, r.saddles);
 }
+
+/// Regression (found by review): a height field along the axis of torus.obj has its maximum
+/// and a saddle on the top circle and its minimum and a saddle on the bottom one, 1e-7 of the
+/// range apart (a critical circle broken only by round-off), and every rhombus size made a
+/// sliver. The layout still fails, but says why: a degenerate field, naming both critical
+/// points, exit code 2 (the input's choice), and no output.
+#[test]
+fn torus_height_along_its_axis_is_reported_as_a_degenerate_field() {
+    let input = meshes_dir().join("torus.obj");
+    let out = tempdir("degenerate-torus").join("out");
+    let args = ["remesh", input.to_str().unwrap(), "--field", "height:y"];
+    assert_fails_cleanly(&args, &out, &[]);
+    let r = std::process::Command::new(bin())
+        .args(args)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        e.contains("the field is degenerate: critical points at vertex"),
+        "{e}"
+    );
+    // Another direction on the same torus works.
+    let ok = std::process::Command::new(bin())
+        .args([
+            "chart",
+            input.to_str().unwrap(),
+            "--field",
+            "height:x",
+            "-o",
+        ])
+        .arg(tempdir("degenerate-torus-x").join("out"))
+        .output()
+        .unwrap();
+    assert_ok(&ok, "torus.obj height:x");
+}

@@ -218,7 +218,7 @@ fn nan_and_inf_coordinates() {
         let text = TET_OBJ.replacen("v 0 0 1", &format!("v 0 {v} 1"), 1);
         rejected(
             &write(&dir, name, text.as_bytes()),
-            "NaN or infinite coordinates",
+            "NaN, infinite or too large (above 1e150) coordinates",
         );
     }
     // A number too large for f64 becomes inf: rejected too.
@@ -227,6 +227,31 @@ fn nan_and_inf_coordinates() {
         &write(&dir, "huge.obj", text.as_bytes()),
         "(first vertex 3)",
     );
+}
+
+/// Regression (found by review): coordinates near 1e200 passed validation (the zero-area test
+/// squared them to infinity, and NaN compared as "not degenerate") and failed later as internal
+/// errors; coordinates near 1e-200 were rejected as zero-area faces (their squares underflow).
+/// Now the first are rejected with the vertex named, the second validate like any scale.
+#[test]
+fn coordinates_too_large_rejected_and_tiny_ones_accepted() {
+    let dir = tempdir("hostile-magnitude");
+    let soup = topchart::mesh::shapes::builtin("torus").unwrap();
+    let scaled = |s: f64| -> Vec<[f64; 3]> {
+        soup.positions
+            .iter()
+            .map(|q| [q[0] * s, q[1] * s, q[2] * s])
+            .collect()
+    };
+    let huge = dir.join("huge.obj");
+    topchart::io::write_obj(&huge, &scaled(1e200), &soup.triangles).unwrap();
+    rejected(&huge, "too large (above 1e150) coordinates");
+    let tiny = dir.join("tiny.obj");
+    topchart::io::write_obj(&tiny, &scaled(1e-200), &soup.triangles).unwrap();
+    let r = run(&["info", tiny.to_str().unwrap()]);
+    assert_ok(&r, "info tiny.obj");
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(!out.contains("zero-area"), "{out}");
 }
 
 #[test]

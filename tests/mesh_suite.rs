@@ -249,3 +249,163 @@ fn closed_stdout_ends_quietly_without_a_panic() {
         out.status
     );
 }
+
+/// Regression (found by review): vertex numbers given on the command line are positions in
+/// the file, as the help says, also when the file has vertices no face uses (the mesh drops
+/// them and renumbers the rest). `--max 0` named mesh vertex 0 (file vertex 1) silently, and a
+/// `file:` field with one value per file vertex was rejected.
+#[test]
+fn vertex_numbers_on_the_command_line_are_file_positions() {
+    let dir = tempdir("file-numbering");
+    let soup = topchart::mesh::shapes::builtin("torus").unwrap();
+    // File vertex 0 is used by no face; file vertex k + 1 is the torus's vertex k.
+    let mut text = String::from("v 9 9 9\n");
+    for p in &soup.positions {
+        text.push_str(&format!("v {} {} {}\n", p[0], p[1], p[2]));
+    }
+    for t in &soup.triangles {
+        text.push_str(&format!("f {} {} {}\n", t[0] + 2, t[1] + 2, t[2] + 2));
+    }
+    let input = dir.join("extra.obj");
+    std::fs::write(&input, text).unwrap();
+    let input = input.to_str().unwrap();
+    let out = dir.join("unused");
+    assert_fails_cleanly(&["field", input, "--max", "0", "--min", "5"], &out, &[]);
+    let r = std::process::Command::new(bin())
+        .args(["field", input, "--max", "0", "--min", "5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("vertex 0 is used by no face"), "{e}");
+    // File vertices 1 and 6 are mesh vertices 0 and 5: the maximum and minimum land there.
+    let out = dir.join("ok");
+    let r = std::process::Command::new(bin())
+        .args(["field", input, "--max", "1", "--min", "6", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_ok(&r, "field --max 1 --min 6");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reeb.json")).unwrap()).unwrap();
+    let at = |kind: &str| -> Vec<u64> {
+        v["critical_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["kind"] == kind)
+            .map(|c| c["vertex"].as_u64().unwrap())
+            .collect()
+    };
+    assert_eq!(at("maximum"), vec![0]);
+    assert_eq!(at("minimum"), vec![5]);
+    // A field file with one value per file vertex (the unused one included) is accepted.
+    let values: String = (0..=soup.positions.len())
+        .map(|i| {
+            let z = if i == 0 {
+                0.0
+            } else {
+                soup.positions[i - 1][2]
+            };
+            format!("{z}\n")
+        })
+        .collect();
+    let vf = dir.join("values.txt");
+    std::fs::write(&vf, values).unwrap();
+    let r = std::process::Command::new(bin())
+        .args(["field", input, "--field"])
+        .arg(format!("file:{}", vf.display()))
+        .arg("-o")
+        .arg(dir.join("file-field"))
+        .output()
+        .unwrap();
+    assert_ok(&r, "file field with one value per file vertex");
+}
+
+/// Regression (found by review): `--largest-component` rebuilt the soup without its polygon
+/// problems, so a non-planar polygon in the kept component was fanned silently.
+#[test]
+fn largest_component_keeps_the_polygon_check() {
+    let dir = tempdir("largest-polygons");
+    // A unit cube of quads with one corner pushed out (its three quads are non-planar), and a
+    // small tetrahedron far away (a second, smaller component).
+    let text = "v 0 0 -0.4\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+                v 5 5 5\nv 5.1 5 5\nv 5 5.1 5\nv 5 5 5.1\n\
+                f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n\
+                f 9 11 10\nf 9 10 12\nf 10 11 12\nf 11 9 12\n";
+    let input = dir.join("cubes.obj");
+    std::fs::write(&input, text).unwrap();
+    let input = input.to_str().unwrap();
+    for extra in [&[][..], &["--largest-component"][..]] {
+        let out = dir.join(format!("out{}", extra.len()));
+        assert_fails_cleanly(&["field", input], &out, extra);
+        let r = std::process::Command::new(bin())
+            .args(["field", input, "-o"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(e.contains("non-planar"), "{extra:?}: {e}");
+    }
+}
+
+/// Regressions (found by review): user errors that came out as internal errors (exit 1), as
+/// clap messages not naming the option, as runs that never end, or with a misleading message.
+#[test]
+fn option_errors_name_the_problem() {
+    let dir = tempdir("option-errors");
+    let bob = meshes_dir().join("bob_small.ply");
+    let bob = bob.to_str().unwrap();
+    let stderr = |args: &[&str], out: &std::path::Path| -> String {
+        assert_fails_cleanly(args, out, &[]);
+        let r = std::process::Command::new(bin())
+            .args(args)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    // eigen:K with K at least the vertex count (250).
+    let e = stderr(&["field", bob, "--field", "eigen:250"], &dir.join("eigen"));
+    assert!(
+        e.contains("eigen:250 needs K below the number of vertices (250)"),
+        "{e}"
+    );
+    // A file field whose range overflows f64.
+    let vf = dir.join("big.txt");
+    let values: String = (0..250)
+        .map(|i| format!("{}\n", if i % 2 == 0 { 1e308 } else { -1e308 }))
+        .collect();
+    std::fs::write(&vf, values).unwrap();
+    let spec = format!("file:{}", vf.display());
+    let e = stderr(&["field", bob, "--field", &spec], &dir.join("big"));
+    assert!(e.contains("too wide to subtract"), "{e}");
+    // A negative number after a space reaches the option's own check.
+    let e = stderr(&["chart", bob, "--d", "-1"], &dir.join("negative"));
+    assert!(e.contains("--d -1 must be positive"), "{e}");
+    // Unbounded work is refused up front.
+    let e = stderr(
+        &["remesh", bob, "--smooth", "1000000000"],
+        &dir.join("smooth"),
+    );
+    assert!(e.contains("--smooth"), "{e}");
+    let e = stderr(
+        &["remesh", bob, "--refine-rounds", "100000000"],
+        &dir.join("rounds"),
+    );
+    assert!(e.contains("--refine-rounds"), "{e}");
+    // An output path that is a file.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let r = std::process::Command::new(bin())
+        .args(["chart", bob, "-o"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("exists and is not a directory"), "{e}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}

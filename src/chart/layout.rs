@@ -109,6 +109,19 @@ pub enum LayoutError {
     /// The construction reached a state it cannot resolve (with what happened).
     #[error("chartification failed: {0}")]
     Failed(String),
+    /// The layout failed and the function is degenerate: two critical points joined by a Reeb
+    /// arc differ by less than [`DEGENERATE_GAP`] of its range.
+    #[error(
+        "the field is degenerate: critical points at {a} and {b} differ by {gap:.1e} of its range (a level circle or plateau, e.g. a height field along a symmetry axis); choose another field or direction"
+    )]
+    DegenerateField {
+        /// One end of the arc.
+        a: VertexId,
+        /// The other end.
+        b: VertexId,
+        /// Their value difference relative to the range of the function.
+        gap: f64,
+    },
 }
 
 /// A chart's kind.
@@ -584,7 +597,45 @@ pub fn build_layout(
             Err(e) => debug_note(format_args!("retry with d = {}: {e}", o.d)),
         }
     }
-    Err(first)
+    Err(
+        degenerate_field(topo).map_or(first, |(a, b, gap)| LayoutError::DegenerateField {
+            a,
+            b,
+            gap,
+        }),
+    )
+}
+
+/// Relative gap (of the function's range) below which two critical points joined by a Reeb
+/// arc make the function degenerate for the layout ([`LayoutError::DegenerateField`]).
+pub const DEGENERATE_GAP: f64 = 1e-5;
+
+/// The two ends of the Reeb arc of smallest value gap, when that gap is below
+/// [`DEGENERATE_GAP`] of the function's range: a critical circle or plateau broken only by the
+/// symbolic perturbation or round-off in the coordinates (a height field along a torus's axis: 1e-7), where contours run along a
+/// level set that is flat to round-off and flow paths cannot be kept apart from them.
+fn degenerate_field(topo: &Topology) -> Option<(VertexId, VertexId, f64)> {
+    let f = &topo.function.values;
+    let (lo, hi) = f
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let range = hi - lo;
+    if !(range > 0.0) {
+        return None;
+    }
+    let nodes = &topo.reeb.nodes;
+    topo.reeb
+        .arcs
+        .iter()
+        .filter(|a| a.lower != a.upper)
+        .filter_map(|a| {
+            let (l, u) = (nodes.get(a.lower as usize)?, nodes.get(a.upper as usize)?);
+            Some((l.vertex, u.vertex, (u.value - l.value).abs() / range))
+        })
+        .min_by(|x, y| x.2.total_cmp(&y.2))
+        .filter(|x| x.2 < DEGENERATE_GAP)
 }
 
 /// Factors of [`LayoutOptions::d`] [`build_layout`] retries with, in order, when the layout

@@ -125,6 +125,12 @@ impl Default for ExtremaRule {
 /// Errors of field computation.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FieldError {
+    /// An extremum names a file vertex that no face uses (dropped when the mesh was built).
+    #[error("vertex {vertex} is used by no face of the mesh")]
+    UnusedVertex {
+        /// The file vertex.
+        vertex: usize,
+    },
     /// An extremum names a vertex that does not exist.
     #[error("vertex {vertex} does not exist (the mesh has {count} vertices)")]
     NoSuchVertex {
@@ -159,6 +165,22 @@ pub enum FieldError {
     /// All values are equal: no structure to follow.
     #[error("field is constant; it has no critical structure to follow")]
     Constant,
+    /// The values span more than an `f64` difference can hold.
+    #[error("field values range from {lo:e} to {hi:e}, too wide to subtract in f64; rescale them")]
+    RangeOverflow {
+        /// Smallest value.
+        lo: f64,
+        /// Largest value.
+        hi: f64,
+    },
+    /// `eigen:K` with `K` at least the number of vertices.
+    #[error("eigen:{k} needs K below the number of vertices ({vertices})")]
+    EigenIndexTooLarge {
+        /// The asked index.
+        k: usize,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
     /// The eigen index must be at least 1.
     #[error("eigen:K needs K >= 1 (K = 0 is the constant function)")]
     BadEigenIndex,
@@ -373,6 +395,9 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
             if *k == 0 {
                 return Err(FieldError::BadEigenIndex);
             }
+            if *k >= n {
+                return Err(FieldError::EigenIndexTooLarge { k: *k, vertices: n });
+            }
             let l = laplacian(mesh, opts.laplacian)?;
             let m = lumped_mass(mesh);
             let pairs = super::eigen::smallest_generalized_eigenpairs(
@@ -408,6 +433,9 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
         });
     if !(hi > lo) {
         return Err(FieldError::Constant);
+    }
+    if !(hi - lo).is_finite() {
+        return Err(FieldError::RangeOverflow { lo, hi });
     }
     Ok(Field {
         values,

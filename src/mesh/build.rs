@@ -8,11 +8,15 @@ use std::fmt;
 
 use super::ids::{FaceId, HalfedgeId, VertexId};
 use super::soup::TriangleSoup;
-use super::trimesh::{TriMesh, VertexAttributes, cross, dot, norm, sub};
+use super::trimesh::{TriMesh, VertexAttributes, cross, dot, norm, scale, sub};
 
 /// Relative tolerance under which a triangle counts as zero-area:
 /// `|ab × ac| <= ZERO_AREA_TOL * max_edge²` (an angle below about 1e-12 rad).
 pub const ZERO_AREA_TOL: f64 = 1e-12;
+
+/// Largest coordinate magnitude accepted: squared distances of points this large stay
+/// finite (1e300), so no geometric computation downstream overflows to infinity.
+pub const MAX_COORDINATE: f64 = 1e150;
 
 /// One kind of input defect, with how many there are and the first offending element.
 ///
@@ -42,7 +46,8 @@ pub enum Defect {
         /// Its problem.
         problem: super::soup::PolygonProblem,
     },
-    /// A referenced vertex has a NaN or infinite coordinate.
+    /// A referenced vertex has a NaN or infinite coordinate, or one larger in magnitude than
+    /// [`MAX_COORDINATE`] (whose squared distances would overflow).
     NonFinite {
         /// Number of such vertices.
         count: usize,
@@ -198,7 +203,7 @@ impl fmt::Display for Defect {
             ),
             Defect::NonFinite { count, vertex } => write!(
                 f,
-                "input has NaN or infinite coordinates: {} (first vertex {vertex})",
+                "input has NaN, infinite or too large (above 1e150) coordinates: {} (first vertex {vertex})",
                 plural(*count, "vertex", "vertices")
             ),
             Defect::RepeatedVertex { count, face } => write!(
@@ -416,7 +421,7 @@ pub fn analyze(soup: &TriangleSoup) -> SoupAnalysis {
     an.unreferenced_vertices = n - an.referenced_vertices;
     let mut non_finite: Option<(usize, usize)> = None;
     for (v, p) in soup.positions.iter().enumerate() {
-        if referenced[v] && !p.iter().all(|c| c.is_finite()) {
+        if referenced[v] && !p.iter().all(|c| c.abs() <= MAX_COORDINATE) {
             non_finite.get_or_insert((0, v)).0 += 1;
         }
     }
@@ -442,9 +447,17 @@ pub fn analyze(soup: &TriangleSoup) -> SoupAnalysis {
             soup.positions[b as usize],
             soup.positions[c as usize],
         );
+        // Relative to the longest edge, after scaling the edges by their largest coordinate
+        // difference: the same test at every scale (squares of 1e-200 would underflow to 0,
+        // and NaN compares as "not above" the tolerance).
         let (ab, ac, bc) = (sub(pb, pa), sub(pc, pa), sub(pc, pb));
+        let s = [ab, ac, bc]
+            .iter()
+            .flat_map(|e| e.iter().map(|x| x.abs()))
+            .fold(0.0, f64::max);
+        let (ab, ac, bc) = (scale(ab, 1.0 / s), scale(ac, 1.0 / s), scale(bc, 1.0 / s));
         let m = dot(ab, ab).max(dot(ac, ac)).max(dot(bc, bc));
-        if norm(cross(ab, ac)) <= ZERO_AREA_TOL * m {
+        if !(norm(cross(ab, ac)) > ZERO_AREA_TOL * m) {
             usable[t] = false;
             zero.get_or_insert((0, soup.file_face(t))).0 += 1;
         }
@@ -929,6 +942,14 @@ impl TriMesh {
                 out.source_face.push(soup.file_face(t) as u32);
             }
         }
+        // The kept faces' polygon problems stay (validation still rejects them).
+        let kept: std::collections::HashSet<u32> = out.source_face.iter().copied().collect();
+        out.polygon_issues = soup
+            .polygon_issues
+            .iter()
+            .filter(|(face, _)| kept.contains(face))
+            .copied()
+            .collect();
         Some(out)
     }
 }

@@ -217,7 +217,9 @@ impl Scene {
         let text = read_existing(&layout_path)?;
         let json: serde_json::Value = serde_json::from_slice(&text)
             .map_err(|e| malformed(&layout_path, format!("not JSON: {e}")))?;
-        let mut octagon = vec![false; chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0)];
+        // Sized by the layout's chart ids (capped below); chart ids of the PLY beyond them are
+        // no octagons (a hostile `chart` value must not size an allocation).
+        let mut octagon: Vec<bool> = Vec::new();
         let mut corners = Vec::new();
         for c in json["charts"].as_array().into_iter().flatten() {
             let id = c["id"].as_u64().unwrap_or(u64::MAX) as usize;
@@ -308,8 +310,9 @@ fn read_quads(path: &Path) -> Result<QuadScene, RenderError> {
             .iter()
             .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
             .collect();
+        let set: std::collections::HashSet<(u32, u32)> = directed.iter().copied().collect();
         for &(a, b) in &directed {
-            if !directed.contains(&(b, a)) {
+            if !set.contains(&(b, a)) {
                 next.insert(a, b);
             }
         }
