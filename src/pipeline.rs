@@ -261,8 +261,18 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     })
 }
 
+/// Every result file the commands write besides pictures.
+pub const OUTPUT_FILES: [&str; 6] = [
+    "field.ply",
+    "reeb.json",
+    "charts.ply",
+    "layout.json",
+    "quads.obj",
+    "quads.ply",
+];
+
 /// Creates `dir` (and parents); refuses a directory that already holds any of `files`
-/// unless `force`.
+/// unless `force`, and with `force` removes the other commands' result files from it.
 pub fn prepare_output_dir(dir: &Path, files: &[&str], force: bool) -> Result<(), Error> {
     if dir.exists() && !dir.is_dir() {
         return Err(Error::OutputDir {
@@ -275,6 +285,25 @@ pub fn prepare_output_dir(dir: &Path, files: &[&str], force: bool) -> Result<(),
     }
     if !force && files.iter().any(|f| dir.join(f).exists()) {
         return Err(Error::OutputExists(dir.display().to_string()));
+    }
+    if force && dir.is_dir() {
+        // A folder holds the results of one run: results of another command left in it
+        // (e.g. `quads.obj` and pictures of an earlier `remesh` under a new `chart --force`)
+        // would no longer match. Only topchart's own file names are removed.
+        let stale = OUTPUT_FILES
+            .iter()
+            .map(|s| s.to_string())
+            .chain(crate::render::file_names(true))
+            .filter(|f| !files.contains(&f.as_str()));
+        for f in stale {
+            let p = dir.join(&f);
+            if p.is_file() {
+                std::fs::remove_file(&p).map_err(|error| Error::OutputDir {
+                    path: p.display().to_string(),
+                    error,
+                })?;
+            }
+        }
     }
     std::fs::create_dir_all(dir).map_err(|error| Error::OutputDir {
         path: dir.display().to_string(),

@@ -409,3 +409,38 @@ fn option_errors_name_the_problem() {
     assert!(e.contains("exists and is not a directory"), "{e}");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
 }
+
+/// Regression (found by review): `chart --force` into a folder of an earlier `remesh
+/// --render` left that run's `quads.*` and pictures beside the new layout (and `render` then
+/// drew the old quads over it). With --force, other commands' result files are removed.
+#[test]
+fn force_leaves_no_results_of_an_earlier_run() {
+    let dir = tempdir("force-stale").join("out");
+    let bob = meshes_dir().join("bob_small.ply");
+    let run = |args: &[&str]| {
+        let r = std::process::Command::new(bin())
+            .args(args)
+            .arg("-o")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert_ok(&r, &format!("{args:?}"));
+    };
+    run(&[
+        "remesh",
+        bob.to_str().unwrap(),
+        "--render",
+        "--size",
+        "64",
+        "--quiet",
+    ]);
+    assert!(dir.join("quads.obj").exists() && dir.join("quads-front.png").exists());
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    run(&["chart", bob.to_str().unwrap(), "--force", "--quiet"]);
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["charts.ply", "layout.json", "notes.txt"]);
+}

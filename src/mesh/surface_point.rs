@@ -14,6 +14,19 @@ pub enum SurfacePoint {
     Face(FaceId, [f64; 3]),
 }
 
+impl std::fmt::Display for SurfacePoint {
+    /// `vertex 4`, `half-edge 12 at 0.300` or `face 7 at (0.200, 0.300, 0.500)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SurfacePoint::Vertex(v) => write!(f, "{v}"),
+            SurfacePoint::Edge(h, t) => write!(f, "{h} at {t:.3}"),
+            SurfacePoint::Face(g, b) => {
+                write!(f, "{g} at ({:.3}, {:.3}, {:.3})", b[0], b[1], b[2])
+            }
+        }
+    }
+}
+
 impl SurfacePoint {
     /// The 3D position of the point.
     pub fn position(&self, mesh: &TriMesh) -> [f64; 3] {

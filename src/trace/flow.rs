@@ -65,7 +65,7 @@ use super::embed::{EmbedOptions, embed_polyline, normalize_point};
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TraceError {
     /// Every strictly monotone continuation touches a barrier (the point is not an extremum).
-    #[error("flow path blocked by barriers at {at:?} after {steps} steps")]
+    #[error("flow path blocked by barriers at {at} after {steps} steps")]
     Blocked {
         /// Where the path got stuck.
         at: SurfacePoint,
@@ -102,7 +102,7 @@ pub enum TraceError {
     #[error("mesh has no vertex attribute '{0}'")]
     NoAttribute(String),
     /// A point refers to a missing element or has an invalid parameter.
-    #[error("point {index} ({point:?}) is not on the mesh")]
+    #[error("point {index} ({point}) is not on the mesh")]
     InvalidPoint {
         /// Index of the point (0 for a start point).
         index: usize,
