@@ -16,6 +16,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use std::borrow::Cow;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// Errors of the sparse solver and eigen solver layers.
@@ -636,9 +637,29 @@ fn numeric_f64(
 #[derive(Debug)]
 pub struct Cholesky {
     n: usize,
-    /// `None` only for `n == 0`.
-    symbolic: Option<SymbolicCholesky<usize>>,
+    /// `None` only for `n == 0`. Shared (not copied) by [`Cholesky::refactor_owned`] factors
+    /// of matrices with the same pattern.
+    symbolic: Option<Arc<Symbolic>>,
     factor: Factor,
+}
+
+/// Whether a factorization reuses a symbolic analysis, or keeps its pattern for reuse.
+enum Reuse {
+    /// Analyse, and do not keep the pattern.
+    No,
+    /// Analyse, and keep the pattern.
+    Keep,
+    /// Reuse this analysis (made for the same pattern).
+    Shared(Arc<Symbolic>),
+}
+
+/// A symbolic analysis and, for factors meant to be refactored, the sparsity pattern
+/// `(col_ptr, row_idx)` of the matrix it was made for (so a matrix can be checked to have
+/// the same pattern before the analysis is reused; not kept otherwise, it can be large).
+#[derive(Debug)]
+struct Symbolic {
+    cholesky: SymbolicCholesky<usize>,
+    pattern: Option<(Vec<usize>, Vec<usize>)>,
 }
 
 fn mem_buffer(req: StackReq) -> Result<MemBuffer, SolverError> {
@@ -693,6 +714,44 @@ impl Cholesky {
         precision: Precision,
         perm: Option<&[usize]>,
     ) -> Result<Self, SolverError> {
+        Self::factor_reusing(a, precision, perm, Reuse::No)
+    }
+
+    /// [`Cholesky::factor_owned`], keeping the matrix's pattern so that
+    /// [`Cholesky::refactor_owned`] can reuse the symbolic analysis.
+    pub fn factor_reusable(a: SymmetricMatrix) -> Result<Self, SolverError> {
+        let precision = Self::auto_precision(&a);
+        Self::factor_reusing(Cow::Owned(a), precision, None, Reuse::Keep)
+    }
+
+    /// [`Cholesky::factor_reusable`] of `a`, reusing this factor's symbolic analysis
+    /// (ordering and elimination structure) when this factor was made by
+    /// [`Cholesky::factor_reusable`] (or this function) for exactly `a`'s pattern, else
+    /// analysing `a` afresh. The analysis depends on the pattern only, so the factor is the
+    /// same, bit for bit, as a fresh [`Cholesky::factor_owned`] of `a`.
+    pub fn refactor_owned(&self, a: SymmetricMatrix) -> Result<Self, SolverError> {
+        let precision = Self::auto_precision(&a);
+        let reuse = match &self.symbolic {
+            Some(s)
+                if a.n == self.n
+                    && s.pattern
+                        .as_ref()
+                        .is_some_and(|(c, r)| *c == a.col_ptr && *r == a.row_idx) =>
+            {
+                Reuse::Shared(Arc::clone(s))
+            }
+            _ => Reuse::Keep,
+        };
+        Self::factor_reusing(Cow::Owned(a), precision, None, reuse)
+    }
+
+    /// The factorization, with the symbolic analysis `reuse` (of `a`'s pattern) when given.
+    fn factor_reusing(
+        a: Cow<'_, SymmetricMatrix>,
+        precision: Precision,
+        perm: Option<&[usize]>,
+        reuse: Reuse,
+    ) -> Result<Self, SolverError> {
         let n = a.n;
         let perm = perm.filter(|p| p.len() == n);
         if n == 0 {
@@ -716,13 +775,21 @@ impl Cholesky {
             _ => SymmetricOrdering::Amd,
         };
         let t_sym = std::time::Instant::now();
-        let symbolic = factorize_symbolic_cholesky(
-            a.as_faer().symbolic(),
-            Side::Lower,
-            ordering,
-            Default::default(),
-        )
-        .map_err(|e| SolverError::Internal(format!("{e:?}")))?;
+        let shared = match reuse {
+            Reuse::Shared(s) => s,
+            Reuse::No | Reuse::Keep => Arc::new(Symbolic {
+                cholesky: factorize_symbolic_cholesky(
+                    a.as_faer().symbolic(),
+                    Side::Lower,
+                    ordering,
+                    Default::default(),
+                )
+                .map_err(|e| SolverError::Internal(format!("{e:?}")))?,
+                pattern: matches!(reuse, Reuse::Keep)
+                    .then(|| (a.col_ptr.clone(), a.row_idx.clone())),
+            }),
+        };
+        let symbolic = &shared.cholesky;
         let t_sym = t_sym.elapsed().as_secs_f64();
         let par = factor_par(n);
         let norm = a.norm_inf();
@@ -747,7 +814,7 @@ impl Cholesky {
                         symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
                     debug(8, req.unaligned_bytes_required());
                 }
-                Factor::Double(numeric_f64(&symbolic, &a)?)
+                Factor::Double(numeric_f64(symbolic, &a)?)
             }
             Precision::Mixed => {
                 let mut values = vec![0.0f32; symbolic.len_val()];
@@ -779,13 +846,13 @@ impl Cholesky {
                     // Too ill-conditioned for f32 pivots (or not positive definite,
                     // which the f64 factorization then reports).
                     drop(values);
-                    Factor::Double(numeric_f64(&symbolic, &a)?)
+                    Factor::Double(numeric_f64(symbolic, &a)?)
                 }
             }
         };
         let chol = Self {
             n,
-            symbolic: Some(symbolic),
+            symbolic: Some(shared),
             factor,
         };
         // Cheap singularity detection: ||A|| ||A^{-1} b|| / ||b|| is a lower
@@ -840,7 +907,7 @@ impl Cholesky {
     /// Solves `A X = B` in place for a faer matrix `B` with `n` rows.
     pub fn solve_mat_in_place(&self, mut rhs: MatMut<'_, f64>) -> Result<(), SolverError> {
         check_len(self.n, rhs.nrows())?;
-        let Some(symbolic) = &self.symbolic else {
+        let Some(symbolic) = self.symbolic.as_deref().map(|s| &s.cholesky) else {
             return Ok(());
         };
         if rhs.ncols() == 0 {
@@ -995,6 +1062,55 @@ impl DirichletSolver {
         constrained: &[usize],
         positions: Option<&[[f64; 3]]>,
     ) -> Result<Self, SolverError> {
+        Self::build(l, constrained, |sub, free| {
+            match positions.filter(|p| p.len() == l.n) {
+                Some(pos) if free.len() >= super::ordering::COORDINATE_ORDERING_MIN => {
+                    let fpos: Vec<[f64; 3]> = free.iter().map(|&f| pos[f]).collect();
+                    let t = std::time::Instant::now();
+                    let perm = super::ordering::coordinate_nested_dissection(
+                        &fpos,
+                        super::ordering::Adjacency {
+                            col_ptr: &sub.col_ptr,
+                            row_idx: &sub.row_idx,
+                        },
+                    );
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!("coordinate ordering {:.3} s", t.elapsed().as_secs_f64());
+                    }
+                    match perm {
+                        Some(p) => Cholesky::factor_ordered(sub, &p),
+                        None => Cholesky::factor_owned(sub),
+                    }
+                }
+                _ => Cholesky::factor_owned(sub),
+            }
+        })
+    }
+
+    /// [`DirichletSolver::new`], keeping what [`DirichletSolver::refactor`] needs to reuse
+    /// the symbolic analysis of the free block.
+    pub fn new_reusable(l: &SymmetricMatrix, constrained: &[usize]) -> Result<Self, SolverError> {
+        Self::build(l, constrained, |sub, _| Cholesky::factor_reusable(sub))
+    }
+
+    /// [`DirichletSolver::new`] for `l` with this solver's constraints, reusing the symbolic
+    /// analysis of the free block when this solver was made by
+    /// [`DirichletSolver::new_reusable`] (or this function) and `l`'s free block has the
+    /// same pattern (e.g. new weights on the same edges). The result is the same, bit for
+    /// bit, as [`DirichletSolver::new`] would give; only the analysis is saved.
+    pub fn refactor(&self, l: &SymmetricMatrix) -> Result<Self, SolverError> {
+        Self::build(l, &self.constrained, |sub, _| {
+            self.factor.refactor_owned(sub)
+        })
+    }
+
+    /// Eliminates the `constrained` indices and factors the free block with `factor`
+    /// (given the block and the free indices).
+    fn build(
+        l: &SymmetricMatrix,
+        constrained: &[usize],
+        factor: impl FnOnce(SymmetricMatrix, &[usize]) -> Result<Cholesky, SolverError>,
+    ) -> Result<Self, SolverError> {
         let n = l.n;
         let mut local = vec![0usize; n]; // 0 = free (temporarily), 1 = constrained
         for &c in constrained {
@@ -1026,27 +1142,7 @@ impl DirichletSolver {
             }
         }
         let sub = l.principal_submatrix(&free, &flocal);
-        let factor = match positions.filter(|p| p.len() == n) {
-            Some(pos) if free.len() >= super::ordering::COORDINATE_ORDERING_MIN => {
-                let fpos: Vec<[f64; 3]> = free.iter().map(|&f| pos[f]).collect();
-                let t = std::time::Instant::now();
-                let perm = super::ordering::coordinate_nested_dissection(
-                    &fpos,
-                    super::ordering::Adjacency {
-                        col_ptr: &sub.col_ptr,
-                        row_idx: &sub.row_idx,
-                    },
-                );
-                if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                    eprintln!("coordinate ordering {:.3} s", t.elapsed().as_secs_f64());
-                }
-                match perm {
-                    Some(p) => Cholesky::factor_ordered(sub, &p)?,
-                    None => Cholesky::factor_owned(sub)?,
-                }
-            }
-            _ => Cholesky::factor_owned(sub)?,
-        };
+        let factor = factor(sub, &free)?;
         Ok(Self {
             n,
             constrained: constrained.to_vec(),

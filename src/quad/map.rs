@@ -529,42 +529,47 @@ pub fn map_chart(
             chart,
             message: e.to_string(),
         };
-        // Factors and solves with the given edge weights; `None` when the map folds.
+        // Factors and solves with the given edge weights. Every solve of a chart has the same
+        // edges, so a later factorization reuses the symbolic analysis of the `prior` one
+        // (the factor is the same as a fresh one; only the analysis is saved).
         let boundary_uv = uv.clone();
         let tris = &m.tris;
-        let solve = |edges: &[(usize, usize, f64)]| -> Result<Option<Solved>, QuadError> {
+        let solve = |edges: &[(usize, usize, f64)],
+                     prior: Option<&DirichletSolver>|
+         -> Result<Solved, QuadError> {
             let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
-            let solver = DirichletSolver::new(&l, &constrained).map_err(err)?;
+            let solver = match prior {
+                Some(p) => p.refactor(&l),
+                None => DirichletSolver::new_reusable(&l, &constrained),
+            }
+            .map_err(err)?;
             let sol = solver.solve_many(&[&xs, &ys], None).map_err(err)?;
             let mut out = boundary_uv.clone();
             for v in nb..n {
                 out[v] = [sol[0][v], sol[1][v]];
             }
-            let folds = tris
-                .iter()
-                .any(|t| !(signed_area(out[t[0]], out[t[1]], out[t[2]]) > 0.0));
-            Ok(if folds { None } else { Some((solver, out)) })
+            Ok((solver, out))
+        };
+        // Whether a map folds.
+        let folds = |uv: &[[f64; 2]]| {
+            tris.iter()
+                .any(|t| !(signed_area(uv[t[0]], uv[t[1]], uv[t[2]]) > 0.0))
         };
         let mut edges = weights(mesh, tris, &m.global, false);
-        let mut solver = match solve(&edges)? {
-            Some((sv, sol)) => {
-                uv = sol;
-                sv
+        let (sv, sol) = solve(&edges, None)?;
+        let mut solver = if !folds(&sol) {
+            uv = sol;
+            sv
+        } else {
+            edges = weights(mesh, tris, &m.global, true);
+            let (sv, sol) = solve(&edges, Some(&sv))?;
+            if folds(&sol) {
+                let flipped = tris.len();
+                return Err(QuadError::Folded { chart, flipped });
             }
-            None => {
-                edges = weights(mesh, tris, &m.global, true);
-                match solve(&edges)? {
-                    Some((sv, sol)) => {
-                        uv = sol;
-                        m.uniform_fallback = true;
-                        sv
-                    }
-                    None => {
-                        let flipped = tris.len();
-                        return Err(QuadError::Folded { chart, flipped });
-                    }
-                }
-            }
+            uv = sol;
+            m.uniform_fallback = true;
+            sv
         };
         // Stretch reweighting (Yoshizawa, Belyaev and Seidel 2004): the harmonic map
         // compresses protrusions, so they would get few grid lines. Dividing every edge
@@ -580,9 +585,12 @@ pub fn map_chart(
                 e.2 /= (sigma[e.0] * sigma[e.1]).sqrt();
             }
             // A step whose weights became numerically singular or that folds is dropped.
-            let Ok(Some((sv, sol))) = solve(&next) else {
+            let Ok((sv, sol)) = solve(&next, Some(&solver)) else {
                 break;
             };
+            if folds(&sol) {
+                break;
+            }
             let e_new = stretch_energy(&pos3, tris, &sol).0;
             if !(e_new < STRETCH_PROGRESS * energy) {
                 break;
