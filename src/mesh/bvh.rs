@@ -35,8 +35,54 @@ pub struct Closest {
 #[derive(Clone, Debug)]
 pub struct Bvh {
     nodes: Vec<Node>,
+    /// Original index of the triangle at every leaf slot (leaves own contiguous ranges).
     order: Vec<u32>,
+    /// The triangles in leaf-slot order (`tris[k]` is triangle `order[k]`), so a leaf's
+    /// triangles are read contiguously.
     tris: Vec<[[f64; 3]; 3]>,
+}
+
+/// A traversal stack that lives on the call stack up to [`INLINE_STACK`] entries (the tree
+/// is balanced, so its depth is about `log2(n / LEAF_SIZE)`; deeper only spills to the heap).
+struct Stack<T: Copy> {
+    inline: [T; INLINE_STACK],
+    len: usize,
+    spill: Vec<T>,
+}
+
+/// Entries of [`Stack`] held inline.
+const INLINE_STACK: usize = 64;
+
+impl<T: Copy> Stack<T> {
+    fn new(first: T) -> Self {
+        Self {
+            inline: [first; INLINE_STACK],
+            len: 1,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, x: T) {
+        if self.len < INLINE_STACK {
+            self.inline[self.len] = x;
+            self.len += 1;
+        } else {
+            self.spill.push(x);
+        }
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<T> {
+        if let Some(x) = self.spill.pop() {
+            return Some(x);
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.inline[self.len])
+    }
 }
 
 fn box_of(t: &[[f64; 3]; 3]) -> ([f64; 3], [f64; 3]) {
@@ -126,6 +172,8 @@ impl Bvh {
             stack.push((left, s, mid));
             stack.push((left + 1, mid, e));
         }
+        // Store the triangles in leaf order (the same triangles, read contiguously).
+        let tris = order.iter().map(|&t| tris[t as usize]).collect();
         Self { nodes, order, tris }
     }
 
@@ -144,28 +192,29 @@ impl Bvh {
         if self.tris.is_empty() {
             return None;
         }
-        let mut best = Closest {
-            triangle: 0,
-            point: self.tris[0][0],
-            distance_squared: f64::INFINITY,
-        };
-        let mut stack: Vec<(u32, f64)> = vec![(0, 0.0)];
+        // Leaf slot, point and squared distance of the best so far (the slot is turned into
+        // the triangle's index at the end). Same traversal and arithmetic as ever: the
+        // result, ties included, does not depend on how the tree is stored.
+        let mut best_slot = usize::MAX;
+        let mut best_point = [0.0; 3];
+        let mut best_d2 = f64::INFINITY;
+        let mut stack: Stack<(u32, f64)> = Stack::new((0, 0.0));
         while let Some((ni, dmin)) = stack.pop() {
-            if dmin >= best.distance_squared {
+            if dmin >= best_d2 {
                 continue;
             }
             let n = self.nodes[ni as usize];
             if n.count > 0 {
-                for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
-                    let q = closest_point_on_triangle(p, &self.tris[t as usize]);
+                let start = n.start as usize;
+                let leaf = &self.tris[start..start + n.count as usize];
+                for (k, t) in leaf.iter().enumerate() {
+                    let q = closest_point_on_triangle(p, t);
                     let d = sub(q, p);
                     let d2 = dot(d, d);
-                    if d2 < best.distance_squared {
-                        best = Closest {
-                            triangle: t as usize,
-                            point: q,
-                            distance_squared: d2,
-                        };
+                    if d2 < best_d2 {
+                        best_slot = start + k;
+                        best_point = q;
+                        best_d2 = d2;
                     }
                 }
             } else {
@@ -190,7 +239,23 @@ impl Bvh {
                 }
             }
         }
-        Some(best)
+        // No triangle closer than infinity (NaN distances): triangle 0's first point, as
+        // ever.
+        Some(match self.order.get(best_slot) {
+            Some(&t) => Closest {
+                triangle: t as usize,
+                point: best_point,
+                distance_squared: best_d2,
+            },
+            None => {
+                let first = self.order.iter().position(|&t| t == 0).unwrap_or(0);
+                Closest {
+                    triangle: 0,
+                    point: self.tris[first][0],
+                    distance_squared: f64::INFINITY,
+                }
+            }
+        })
     }
 }
 
@@ -201,15 +266,16 @@ impl Bvh {
         if self.tris.is_empty() || !(r2 > 0.0) {
             return false;
         }
-        let mut stack: Vec<u32> = vec![0];
+        let mut stack: Stack<u32> = Stack::new(0);
         while let Some(ni) = stack.pop() {
             let n = self.nodes[ni as usize];
             if box_distance_squared(&n.lo, &n.hi, &p) >= r2 {
                 continue;
             }
             if n.count > 0 {
-                for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
-                    let q = closest_point_on_triangle(p, &self.tris[t as usize]);
+                let start = n.start as usize;
+                for t in &self.tris[start..start + n.count as usize] {
+                    let q = closest_point_on_triangle(p, t);
                     let d = sub(q, p);
                     if dot(d, d) < r2 {
                         return true;
@@ -225,6 +291,7 @@ impl Bvh {
 }
 
 /// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
+#[inline]
 pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
     let [a, b, c] = *t;
     let ab = sub(b, a);

@@ -277,6 +277,9 @@ impl Repair {
         // Reference normal of every quad: the surface normals at its corners, summed.
         // Measuring against it (not only against the quad's own normal) rejects moves that
         // would flip a whole quad over. Only quads of the near charts are ever measured.
+        // The closest triangle of every vertex is looked up once (a vertex has up to four
+        // quads), on first use.
+        let mut closest_of: Vec<Option<Option<usize>>> = vec![None; n];
         let reference: Vec<[f64; 3]> = quads
             .quads
             .iter()
@@ -285,8 +288,11 @@ impl Repair {
                 let mut r = [0.0; 3];
                 if near.contains(c) {
                     for &i in q {
-                        if let Some(c) = bvh.closest(quads.positions[i as usize]) {
-                            r = add(r, normals[c.triangle]);
+                        let t = *closest_of[i as usize].get_or_insert_with(|| {
+                            bvh.closest(quads.positions[i as usize]).map(|c| c.triangle)
+                        });
+                        if let Some(t) = t {
+                            r = add(r, normals[t]);
                         }
                     }
                 }
