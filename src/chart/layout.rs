@@ -31,7 +31,9 @@
 //! The charts are the regions left by all curves; corners are the vertices where three or
 //! more curve edges meet, plus the cap centres.
 
+use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap, HashSet};
+use std::rc::Rc;
 
 use crate::mesh::surface_point::SurfacePoint;
 use crate::mesh::trimesh::{norm, sub};
@@ -44,7 +46,7 @@ use crate::trace::flow::{
     Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_flow,
 };
 
-use super::curves::{CurveKind, Curves};
+use super::curves::{Chain, CurveKind, Curves};
 use super::regions::Regions;
 use super::subdivide::{OddCaps, Subdivision};
 
@@ -169,6 +171,18 @@ struct Builder {
     diag2: f64,
     /// [`FlowOptions::min_gap`] of every flow path: [`MIN_GAP`] of the mean input edge.
     min_gap: f64,
+    /// The last [`Builder::barriers`] without exceptions and the curves it was made from:
+    /// rebuilding the sets from every curve for every path dominated chartification, and
+    /// the curves change far less often than paths are traced. Shared by clones.
+    barrier_cache: RefCell<Option<Rc<BarrierCache>>>,
+}
+
+/// [`Builder::barriers`] with no exceptions, for the curves `chains` (it depends on nothing
+/// else that changes: saddles, the input vertex count and the gap are fixed).
+#[derive(Debug)]
+struct BarrierCache {
+    chains: Vec<Chain>,
+    options: FlowOptions,
 }
 
 fn fail(s: impl Into<String>) -> LayoutError {
@@ -211,11 +225,63 @@ impl Builder {
 
     /// Barriers: every flow/spoke curve and every saddle, minus `allow` vertices.
     fn barriers(&self, allow: &[VertexId]) -> FlowOptions {
+        let cached = self
+            .barrier_cache
+            .borrow()
+            .as_ref()
+            .filter(|c| c.chains == self.curves.chains)
+            .cloned();
+        let base = match cached {
+            Some(c) => c,
+            None => {
+                let mut options = self.build_barriers();
+                // Room for [`Builder::barriers_from`]'s contour, so that adding it to a
+                // clone does not rehash the whole table.
+                let longest = self
+                    .curves
+                    .chains
+                    .iter()
+                    .filter(|c| matches!(c.kind, CurveKind::Contour(_)))
+                    .map(|c| c.vertices.len())
+                    .max()
+                    .unwrap_or(0);
+                options.barrier_edges.reserve(longest);
+                options.barrier_vertices.reserve(longest);
+                let c = Rc::new(BarrierCache {
+                    chains: self.curves.chains.clone(),
+                    options,
+                });
+                *self.barrier_cache.borrow_mut() = Some(Rc::clone(&c));
+                c
+            }
+        };
+        let mut o = base.options.clone();
+        for &v in allow {
+            o.barrier_vertices.remove(v);
+        }
+        o
+    }
+
+    /// [`Builder::barriers`] with no exceptions, built from the curves.
+    fn build_barriers(&self) -> FlowOptions {
         let mut o = FlowOptions {
             max_steps: 1_000_000,
             min_gap: self.min_gap,
             ..FlowOptions::default()
         };
+        // Sized up front (growing the tables rehashed them several times).
+        let (mut paths, mut contours) = (0, 0);
+        for ch in &self.curves.chains {
+            match ch.kind {
+                CurveKind::Flow | CurveKind::Spoke => paths += ch.vertices.len(),
+                CurveKind::Contour(_) => contours += ch.vertices.len(),
+            }
+        }
+        o.barrier_edges.reserve(paths);
+        o.barrier_vertices
+            .reserve(paths + self.saddles.len() + contours);
+        o.no_along.reserve(contours);
+        o.cross_once.reserve(contours);
         for ch in &self.curves.chains {
             if ch.kind == CurveKind::Flow || ch.kind == CurveKind::Spoke {
                 for w in ch.vertices.windows(2) {
@@ -244,9 +310,6 @@ impl Builder {
                     }
                 }
             }
-        }
-        for &v in allow {
-            o.barrier_vertices.remove(v);
         }
         o
     }
@@ -579,6 +642,7 @@ pub fn build_layout(
         embed: EmbedOptions::default(),
         diag2,
         min_gap: MIN_GAP * mesh.mean_edge_length(),
+        barrier_cache: RefCell::new(None),
     };
     let mean_edge = mesh.mean_edge_length();
 

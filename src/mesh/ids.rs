@@ -4,6 +4,7 @@
 //! `INVALID` (`u32::MAX`) marks "no element" (e.g. the twin of a boundary half-edge).
 
 use std::fmt;
+use std::hash::{BuildHasherDefault, Hasher};
 
 macro_rules! id_type {
     ($(#[$doc:meta])* $name:ident, $label:literal) => {
@@ -64,3 +65,69 @@ id_type!(
     HalfedgeId,
     "half-edge"
 );
+
+/// A fast, unkeyed hasher for sets and maps keyed by element ids (and tuples of them), where
+/// std's SipHash dominated the flow tracer's barrier lookups. Multiply–rotate mixing of every
+/// word written (the scheme of rustc's `FxHasher`). Not resistant to adversarial keys, which
+/// ids built by this crate are not; iteration order of such maps is unspecified either way.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IdHasher(u64);
+
+impl IdHasher {
+    #[inline]
+    fn add(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl Hasher for IdHasher {
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(c);
+            self.add(u64::from_le_bytes(w));
+        }
+        let rest = chunks.remainder();
+        if !rest.is_empty() {
+            let mut w = [0u8; 8];
+            w[..rest.len()].copy_from_slice(rest);
+            self.add(u64::from_le_bytes(w));
+        }
+    }
+
+    #[inline]
+    fn write_u8(&mut self, x: u8) {
+        self.add(x as u64);
+    }
+
+    #[inline]
+    fn write_u32(&mut self, x: u32) {
+        self.add(x as u64);
+    }
+
+    #[inline]
+    fn write_u64(&mut self, x: u64) {
+        self.add(x);
+    }
+
+    #[inline]
+    fn write_usize(&mut self, x: usize) {
+        self.add(x as u64);
+    }
+}
+
+/// Builds [`IdHasher`]s.
+pub type IdBuildHasher = BuildHasherDefault<IdHasher>;
+
+/// A `HashMap` keyed by ids, hashed with [`IdHasher`].
+pub type IdHashMap<K, V> = std::collections::HashMap<K, V, IdBuildHasher>;
+
+/// A `HashSet` of ids, hashed with [`IdHasher`].
+pub type IdHashSet<K> = std::collections::HashSet<K, IdBuildHasher>;

@@ -54,8 +54,7 @@
 //! [`FlowOptions::max_steps`]. Only when every admissible strictly monotone continuation of
 //! every point on the way has been exhausted is [`TraceError::Blocked`] returned.
 
-use std::collections::{HashMap, HashSet};
-
+use crate::mesh::ids::{IdHashMap, IdHashSet};
 use crate::mesh::trimesh::{cross, dot, norm, scale, sub};
 use crate::mesh::{EditError, FaceId, HalfedgeId, SurfacePoint, TriMesh, VertexId};
 
@@ -165,7 +164,7 @@ pub trait StopSet {
 /// A set of undirected edges, stored as sorted vertex pairs.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct EdgeSet {
-    edges: HashSet<(VertexId, VertexId)>,
+    edges: IdHashSet<(VertexId, VertexId)>,
 }
 
 #[inline]
@@ -228,6 +227,11 @@ impl EdgeSet {
         self.edges.len()
     }
 
+    /// Makes room for `additional` more edges (clones keep the room).
+    pub fn reserve(&mut self, additional: usize) {
+        self.edges.reserve(additional);
+    }
+
     /// Whether the set is empty.
     pub fn is_empty(&self) -> bool {
         self.edges.is_empty()
@@ -262,7 +266,7 @@ impl StopSet for EdgeSet {
 /// A set of vertices.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct VertexSet {
-    vertices: HashSet<VertexId>,
+    vertices: IdHashSet<VertexId>,
 }
 
 impl VertexSet {
@@ -289,6 +293,11 @@ impl VertexSet {
     /// Number of vertices.
     pub fn len(&self) -> usize {
         self.vertices.len()
+    }
+
+    /// Makes room for `additional` more vertices (clones keep the room).
+    pub fn reserve(&mut self, additional: usize) {
+        self.vertices.reserve(additional);
     }
 
     /// Whether the set is empty.
@@ -366,8 +375,8 @@ impl StopSet for Stops {
 /// otherwise cross one back and forth — each crossing a chart corner. Stop points are exempt.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct CrossOnce {
-    edges: HashMap<(VertexId, VertexId), u32>,
-    vertices: HashMap<VertexId, u32>,
+    edges: IdHashMap<(VertexId, VertexId), u32>,
+    vertices: IdHashMap<VertexId, u32>,
 }
 
 impl CrossOnce {
@@ -392,6 +401,12 @@ impl CrossOnce {
     /// Whether no curve was added.
     pub fn is_empty(&self) -> bool {
         self.vertices.is_empty()
+    }
+
+    /// Makes room for curves with `additional` more vertices (and edges) in all.
+    pub fn reserve(&mut self, additional: usize) {
+        self.edges.reserve(additional);
+        self.vertices.reserve(additional);
     }
 
     /// The curve point `p` lies on, if any.
@@ -811,9 +826,9 @@ fn sort_candidates(c: &mut [Cand]) {
 /// face a point was reached through is excluded, dead marks are kept per excluded face.
 #[derive(Default)]
 struct Search {
-    dead_vertices: HashSet<(VertexId, FaceId, u64)>,
-    dead_edges: HashMap<((VertexId, VertexId), FaceId, u64), f64>,
-    dead_faces: HashMap<(FaceId, u64), f64>,
+    dead_vertices: IdHashSet<(VertexId, FaceId, u64)>,
+    dead_edges: IdHashMap<((VertexId, VertexId), FaceId, u64), f64>,
+    dead_faces: IdHashMap<(FaceId, u64), f64>,
 }
 
 impl Search {
