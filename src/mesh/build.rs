@@ -457,18 +457,23 @@ pub fn analyze(soup: &TriangleSoup) -> SoupAnalysis {
     }
 
     // Duplicate faces (same vertex set, either orientation).
-    let mut order: Vec<u32> = (0..tris.len() as u32)
-        .filter(|&t| usable[t as usize])
-        .collect();
     let key = |t: u32| {
         let mut k = tris[t as usize];
         k.sort_unstable();
         k
     };
-    order.sort_unstable_by_key(|&t| (key(t), t));
+    // Keys computed once per face, not per comparison ((key, face) pairs are unique, so
+    // the order is the same whatever the sort).
+    let mut keyed: Vec<([u32; 3], u32)> = (0..tris.len() as u32)
+        .filter(|&t| usable[t as usize])
+        .map(|t| (key(t), t))
+        .collect();
+    keyed.sort_unstable();
     let mut dup: Option<(usize, usize, usize)> = None;
-    for w in order.windows(2) {
-        if key(w[0]) == key(w[1]) {
+    for w in keyed.windows(2) {
+        let ((k0, t0), (k1, t1)) = (w[0], w[1]);
+        let w = [t0, t1];
+        if k0 == k1 {
             usable[w[1] as usize] = false;
             let e = dup.get_or_insert((
                 0,

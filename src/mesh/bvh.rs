@@ -119,6 +119,9 @@ impl Bvh {
             .iter()
             .map(|t| scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0))
             .collect();
+        // Every triangle's box once (a node's box is the union of its triangles' boxes:
+        // the same min / max as over their vertices).
+        let boxes: Vec<([f64; 3], [f64; 3])> = tris.iter().map(box_of).collect();
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
         nodes.push(Node {
@@ -133,7 +136,7 @@ impl Bvh {
             let mut lo = [f64::INFINITY; 3];
             let mut hi = [f64::NEG_INFINITY; 3];
             for &t in &order[s..e] {
-                let (a, b) = box_of(&tris[t as usize]);
+                let (a, b) = boxes[t as usize];
                 for k in 0..3 {
                     lo[k] = lo[k].min(a[k]);
                     hi[k] = hi[k].max(b[k]);
