@@ -13,13 +13,12 @@
 //! Interior grid points are found by rasterizing the map's triangles over the integer lattice
 //! and interpolating the 3D positions barycentrically.
 
-use std::collections::HashMap;
-
 use rayon::prelude::*;
 
 use crate::chart::Layout;
 use crate::field::laplacian::{CLAMP_FRACTION, cot_at};
 use crate::field::solver::{DirichletSolver, SymmetricMatrix};
+use crate::mesh::ids::IdHashMap;
 use crate::mesh::trimesh::{norm, sub};
 use crate::mesh::{FaceId, TriMesh, VertexId};
 
@@ -40,8 +39,8 @@ pub struct Prepared {
 }
 
 /// Bit mask of the rectangle sides (by direction) every boundary vertex of the chart lies on.
-fn side_masks(rect: &ChartRect) -> HashMap<u32, u8> {
-    let mut mask: HashMap<u32, u8> = HashMap::new();
+fn side_masks(rect: &ChartRect) -> IdHashMap<u32, u8> {
+    let mut mask: IdHashMap<u32, u8> = IdHashMap::default();
     let n = rect.corners.len();
     for i in 0..n {
         // One bit per chart side: every side is its own straight segment of the map's domain
@@ -469,7 +468,7 @@ pub fn map_chart(
     let mesh = &prep.mesh;
     let chart = rect.chart;
     // Local numbering: boundary vertices first (constrained), then interior ones.
-    let mut local: HashMap<u32, usize> = HashMap::new();
+    let mut local: IdHashMap<u32, usize> = IdHashMap::default();
     let mut global: Vec<VertexId> = Vec::new();
     for &v in &rect.boundary {
         local.insert(v.0, global.len());
@@ -676,27 +675,36 @@ fn weights(
     global: &[VertexId],
     uniform: bool,
 ) -> Vec<(usize, usize, f64)> {
-    let mut w: HashMap<(usize, usize), f64> = HashMap::with_capacity(tris.len() * 2);
+    // Every triangle's three half-weights, then the ones of each edge summed in triangle
+    // order (a stable sort keeps that order), starting from 0 as an accumulator would.
+    let mut all: Vec<(usize, usize, f64)> = Vec::with_capacity(tris.len() * 3);
     for t in tris {
         let p = t.map(|i| mesh.position(global[i]));
         for k in 0..3 {
             let (i, j) = (t[(k + 1) % 3], t[(k + 2) % 3]);
-            let key = if i < j { (i, j) } else { (j, i) };
+            let (i, j) = if i < j { (i, j) } else { (j, i) };
             let c = if uniform {
                 1.0
             } else {
                 0.5 * cot_at(p[(k + 1) % 3], p[(k + 2) % 3], p[k])
             };
-            let e = w.entry(key).or_insert(0.0);
-            if uniform {
-                *e = 1.0;
-            } else {
-                *e += c;
-            }
+            all.push((i, j, c));
         }
     }
-    let mut out: Vec<(usize, usize, f64)> = w.into_iter().map(|((i, j), c)| (i, j, c)).collect();
-    out.sort_unstable_by_key(|e| (e.0, e.1));
+    all.sort_by_key(|e| (e.0, e.1));
+    let mut out: Vec<(usize, usize, f64)> = Vec::with_capacity(all.len() / 2 + 1);
+    for (i, j, c) in all {
+        match out.last_mut() {
+            Some(e) if (e.0, e.1) == (i, j) => {
+                if uniform {
+                    e.2 = 1.0;
+                } else {
+                    e.2 += c;
+                }
+            }
+            _ => out.push((i, j, if uniform { 1.0 } else { 0.0 + c })),
+        }
+    }
     if !uniform && !out.is_empty() {
         let mean = out.iter().map(|e| e.2.abs()).sum::<f64>() / out.len() as f64;
         let floor = CLAMP_FRACTION * if mean > 0.0 { mean } else { 1.0 };

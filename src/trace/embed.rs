@@ -20,7 +20,7 @@
 //! splits, so the piecewise-linear functions on the mesh do not change. At the end every
 //! consecutive pair of the chain is checked to be an edge.
 
-use std::collections::HashMap;
+use crate::mesh::ids::IdHashMap;
 
 use crate::mesh::trimesh::{cross, dot, norm, scale, sub};
 use crate::mesh::{FaceId, HalfedgeId, SurfacePoint, TriMesh, VertexId};
@@ -85,8 +85,8 @@ pub fn embed_polyline(
         n_faces0: mesh.face_count(),
         n_verts0: mesh.vertex_count(),
         root: Vec::new(),
-        splits: HashMap::new(),
-        on_edge: HashMap::new(),
+        splits: IdHashMap::default(),
+        on_edge: IdHashMap::default(),
         snap,
     };
     let mut chain: Vec<VertexId> = Vec::new();
@@ -295,9 +295,9 @@ struct State {
     /// The original face each face created by this call lies in.
     root: Vec<FaceId>,
     /// Per original edge, the vertices split into it so far, sorted by parameter.
-    splits: HashMap<Key, Vec<(f64, VertexId)>>,
+    splits: IdHashMap<Key, Vec<(f64, VertexId)>>,
     /// For every vertex split into an original edge: that edge and the parameter.
-    on_edge: HashMap<VertexId, (Key, f64)>,
+    on_edge: IdHashMap<VertexId, (Key, f64)>,
     snap: f64,
 }
 
