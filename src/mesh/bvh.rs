@@ -110,20 +110,27 @@ impl Bvh {
     /// Builds the hierarchy over triangles given by vertex positions and index triples.
     /// Triangles with an index out of range are skipped.
     pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
-        let tris: Vec<[[f64; 3]; 3]> = triangles
+        // The usable triangles (numbered from 0 in this order), their centroids and boxes;
+        // the corner positions are copied once, at the end, in leaf order.
+        let valid: Vec<&[u32; 3]> = triangles
             .iter()
             .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
-            .map(|t| t.map(|i| positions[i as usize]))
             .collect();
-        let centroids: Vec<[f64; 3]> = tris
-            .iter()
-            .map(|t| scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0))
-            .collect();
+        let corners = |t: &[u32; 3]| t.map(|i| positions[i as usize]);
+        let count = valid.len();
+        let mut centroids: Vec<[f64; 3]> = Vec::with_capacity(count);
         // Every triangle's box once (a node's box is the union of its triangles' boxes:
         // the same min / max as over their vertices).
-        let boxes: Vec<([f64; 3], [f64; 3])> = tris.iter().map(box_of).collect();
-        let mut order: Vec<u32> = (0..tris.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
+        let mut boxes: Vec<([f64; 3], [f64; 3])> = Vec::with_capacity(count);
+        for t in &valid {
+            let t = corners(t);
+            centroids.push(scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0));
+            boxes.push(box_of(&t));
+        }
+        let mut order: Vec<u32> = (0..count as u32).collect();
+        // Leaves hold 2 to 4 triangles (median splits of more than 4), so there are at most
+        // about `count / 2` leaves and `count` nodes.
+        let mut nodes = Vec::with_capacity(count + 1);
         nodes.push(Node {
             lo: [0.0; 3],
             hi: [0.0; 3],
@@ -131,7 +138,7 @@ impl Bvh {
             count: 0,
         });
         // Iterative build: (node index, start, end).
-        let mut stack = vec![(0usize, 0usize, tris.len())];
+        let mut stack = vec![(0usize, 0usize, count)];
         while let Some((ni, s, e)) = stack.pop() {
             let mut lo = [f64::INFINITY; 3];
             let mut hi = [f64::NEG_INFINITY; 3];
@@ -176,7 +183,7 @@ impl Bvh {
             stack.push((left + 1, mid, e));
         }
         // Store the triangles in leaf order (the same triangles, read contiguously).
-        let tris = order.iter().map(|&t| tris[t as usize]).collect();
+        let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
         Self { nodes, order, tris }
     }
 

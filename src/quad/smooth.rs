@@ -431,7 +431,13 @@ impl Repair {
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
                     let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
-                    cands.push(c);
+                    // The neighbours' mean is the same candidate at every step (only `v`
+                    // moves) with the same quality, and the best quality so far never falls:
+                    // if it did not win at the first step it never will, and if it won, it
+                    // cannot beat itself. Later steps skip it (same outcome, one query less).
+                    if steps == 1 {
+                        cands.push(c);
+                    }
                     for k in 0..8 {
                         let ang = std::f64::consts::TAU * k as f64 / 8.0;
                         let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
