@@ -1,8 +1,7 @@
 //! Layout curves kept as chains of mesh vertices, and the set of cut edges they make, both
 //! kept in sync with later edge splits by replaying [`TriMesh::edge_split_log`].
 
-use std::collections::{HashMap, HashSet};
-
+use crate::mesh::ids::{IdHashMap, IdHashSet};
 use crate::mesh::{TriMesh, VertexId};
 
 /// An undirected edge key.
@@ -16,10 +15,11 @@ pub fn key(a: VertexId, b: VertexId) -> (u32, u32) {
 pub struct Curves {
     /// The chains. A closed chain does not repeat its first vertex.
     pub chains: Vec<Chain>,
-    /// Undirected cut edges → the chain that owns them.
-    pub edges: HashMap<(u32, u32), u32>,
+    /// Undirected cut edges → the chain that owns them (hashed with the fast id hasher:
+    /// region growing looks every edge up).
+    pub edges: IdHashMap<(u32, u32), u32>,
     /// Vertices on any chain.
-    pub vertices: HashSet<u32>,
+    pub vertices: IdHashSet<u32>,
     synced: usize,
 }
 

@@ -535,7 +535,7 @@ impl DiskMap {
 
     /// [`DiskMap::block`] for every vertex of the region in the set `curve_vertices` (global
     /// ids), going over the smaller of the region and the set.
-    pub fn block_curves(&mut self, curve_vertices: &HashSet<u32>) {
+    pub fn block_curves<S: std::hash::BuildHasher>(&mut self, curve_vertices: &HashSet<u32, S>) {
         if curve_vertices.len() <= self.to_global.len() {
             self.block(curve_vertices.iter().map(|&v| VertexId(v)));
         } else {
