@@ -752,8 +752,11 @@ fn one_way(from: (&[[f64; 3]], &[[u32; 3]]), to: &crate::mesh::bvh::Bvh) -> f64 
 /// the vertices and triangle centroids of one set against exact
 /// closest points on the other ([`crate::mesh::bvh::Bvh`]), both ways.
 pub fn hausdorff(a: (&[[f64; 3]], &[[u32; 3]]), b: (&[[f64; 3]], &[[u32; 3]])) -> Hausdorff {
-    let bvh_a = crate::mesh::bvh::Bvh::new(a.0, a.1);
-    let bvh_b = crate::mesh::bvh::Bvh::new(b.0, b.1);
+    // The two hierarchies are independent: built side by side.
+    let (bvh_a, bvh_b) = rayon::join(
+        || crate::mesh::bvh::Bvh::new(a.0, a.1),
+        || crate::mesh::bvh::Bvh::new(b.0, b.1),
+    );
     let forward = one_way(a, &bvh_b);
     let backward = one_way(b, &bvh_a);
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);

@@ -106,10 +106,181 @@ fn box_distance_squared(lo: &[f64; 3], hi: &[f64; 3], p: &[f64; 3]) -> f64 {
     d
 }
 
+/// Subtrees of at least this many triangles are built in parallel.
+const PARALLEL_BUILD_MIN: usize = 4096;
+
+/// How many nodes the subtree of `n` triangles has below its root (median splits depend on
+/// the count only: `n` splits into `n / 2` and `n − n / 2`), for the few counts that occur.
+struct SubtreeSizes {
+    /// `(triangles, descendants)`, by triangles.
+    table: Vec<(usize, usize)>,
+}
+
+impl SubtreeSizes {
+    fn new(n: usize) -> Self {
+        // The counts of every level (at most two per level), largest first.
+        let mut counts = vec![n];
+        let mut level = vec![n];
+        while !level.is_empty() {
+            let mut next: Vec<usize> = Vec::new();
+            for &m in &level {
+                if m > LEAF_SIZE {
+                    for c in [m / 2, m - m / 2] {
+                        if !next.contains(&c) {
+                            next.push(c);
+                        }
+                    }
+                }
+            }
+            counts.extend(next.iter().copied());
+            level = next;
+        }
+        counts.sort_unstable();
+        counts.dedup();
+        // Smallest first, so both halves of every count are known before it.
+        let mut table: Vec<(usize, usize)> = Vec::with_capacity(counts.len());
+        for &m in &counts {
+            let d = if m <= LEAF_SIZE {
+                0
+            } else {
+                let find = |c: usize| {
+                    table
+                        .binary_search_by_key(&c, |e| e.0)
+                        .map_or(0, |i| table[i].1)
+                };
+                2 + find(m / 2) + find(m - m / 2)
+            };
+            table.push((m, d));
+        }
+        Self { table }
+    }
+
+    /// Nodes below the root of a subtree of `n` triangles.
+    fn descendants(&self, n: usize) -> usize {
+        self.table
+            .binary_search_by_key(&n, |e| e.0)
+            .map_or(0, |i| self.table[i].1)
+    }
+}
+
+/// What the recursive build of [`Bvh::new`] shares.
+struct BuildContext<'a> {
+    centroids: &'a [[f64; 3]],
+    boxes: &'a [([f64; 3], [f64; 3])],
+    sizes: &'a SubtreeSizes,
+}
+
+impl BuildContext<'_> {
+    /// Builds the subtree of `order` (the triangles of slots `start..start + order.len()`),
+    /// returning its root. Its descendants go to `below`, which holds the nodes numbered from
+    /// `first` on. The numbering is that of a sequential depth-first build that splits a node
+    /// by appending its two children and then finishes the right child's subtree before the
+    /// left one's: children `first` and `first + 1`, then the right subtree's descendants,
+    /// then the left one's. Disjoint subtrees touch disjoint parts of `order` and `below`, so
+    /// large ones are built in parallel with the same result.
+    fn build(&self, order: &mut [u32], start: usize, below: &mut [Node], first: usize) -> Node {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for &t in order.iter() {
+            let (a, b) = self.boxes[t as usize];
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        let n = order.len();
+        if n <= LEAF_SIZE {
+            return Node {
+                lo,
+                hi,
+                start: start as u32,
+                count: n as u32,
+            };
+        }
+        let ext = sub(hi, lo);
+        let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
+            0
+        } else if ext[1] >= ext[2] {
+            1
+        } else {
+            2
+        };
+        let mid = n / 2;
+        let centroids = self.centroids;
+        order.select_nth_unstable_by(mid, |&a, &b| {
+            centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+        });
+        let right_below = self.sizes.descendants(n - mid);
+        let (children, rest) = below.split_at_mut(2);
+        let (below_right, below_left) = rest.split_at_mut(right_below);
+        let (order_left, order_right) = order.split_at_mut(mid);
+        let left_first = first + 2 + right_below;
+        let right_first = first + 2;
+        let (l, r) = if n >= PARALLEL_BUILD_MIN {
+            rayon::join(
+                || self.build(order_left, start, below_left, left_first),
+                || self.build(order_right, start + mid, below_right, right_first),
+            )
+        } else {
+            let r = self.build(order_right, start + mid, below_right, right_first);
+            (self.build(order_left, start, below_left, left_first), r)
+        };
+        children[0] = l;
+        children[1] = r;
+        Node {
+            lo,
+            hi,
+            start: first as u32,
+            count: 0,
+        }
+    }
+}
+
 impl Bvh {
     /// Builds the hierarchy over triangles given by vertex positions and index triples.
     /// Triangles with an index out of range are skipped.
     pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
+        // The usable triangles (numbered from 0 in this order), their centroids and boxes;
+        // the corner positions are copied once, at the end, in leaf order.
+        let valid: Vec<&[u32; 3]> = triangles
+            .iter()
+            .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
+            .collect();
+        let corners = |t: &[u32; 3]| t.map(|i| positions[i as usize]);
+        let count = valid.len();
+        let mut centroids: Vec<[f64; 3]> = Vec::with_capacity(count);
+        // Every triangle's box once (a node's box is the union of its triangles' boxes:
+        // the same min / max as over their vertices).
+        let mut boxes: Vec<([f64; 3], [f64; 3])> = Vec::with_capacity(count);
+        for t in &valid {
+            let t = corners(t);
+            centroids.push(scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0));
+            boxes.push(box_of(&t));
+        }
+        let mut order: Vec<u32> = (0..count as u32).collect();
+        let empty = Node {
+            lo: [0.0; 3],
+            hi: [0.0; 3],
+            start: 0,
+            count: 0,
+        };
+        let sizes = SubtreeSizes::new(count);
+        let mut nodes = vec![empty; 1 + sizes.descendants(count)];
+        let (root, rest) = nodes.split_at_mut(1);
+        let ctx = BuildContext {
+            centroids: &centroids,
+            boxes: &boxes,
+            sizes: &sizes,
+        };
+        root[0] = ctx.build(&mut order, 0, rest, 1);
+        // Store the triangles in leaf order (the same triangles, read contiguously).
+        let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
+        Self { nodes, order, tris }
+    }
+
+    /// The original sequential build (the reference [`Bvh::new`] must equal).
+    #[cfg(test)]
+    fn new_sequential(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
         // The usable triangles (numbered from 0 in this order), their centroids and boxes;
         // the corner positions are copied once, at the end, in leaf order.
         let valid: Vec<&[u32; 3]> = triangles
@@ -182,7 +353,6 @@ impl Bvh {
             stack.push((left, s, mid));
             stack.push((left + 1, mid, e));
         }
-        // Store the triangles in leaf order (the same triangles, read contiguously).
         let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
         Self { nodes, order, tris }
     }
@@ -397,6 +567,36 @@ mod tests {
         let d = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
         let q = closest_point_on_triangle([1.5, 1.0, 0.0], &d);
         assert!((q[0] - 1.5).abs() < 1e-12 && q[1].abs() < 1e-12);
+    }
+
+    #[test]
+    fn parallel_build_is_the_sequential_one() {
+        let big = crate::mesh::shapes::icosphere(5);
+        let cases = [0, 1, 3]
+            .map(crate::mesh::shapes::icosphere)
+            .into_iter()
+            .map(|s| (s.positions, s.triangles))
+            .chain([20480, 20479, 13333, 4097, 5].map(|k| {
+                let mut t = big.triangles.clone();
+                t.truncate(k);
+                // An index out of range: skipped by both.
+                t.push([0, 1, u32::MAX]);
+                (big.positions.clone(), t)
+            }));
+        for (positions, triangles) in cases {
+            let a = Bvh::new(&positions, &triangles);
+            let b = Bvh::new_sequential(&positions, &triangles);
+            assert_eq!(a.order, b.order);
+            assert_eq!(a.tris, b.tris);
+            assert_eq!(a.nodes.len(), b.nodes.len());
+            for (x, y) in a.nodes.iter().zip(&b.nodes) {
+                assert_eq!(
+                    (x.lo, x.hi, x.start, x.count),
+                    (y.lo, y.hi, y.start, y.count)
+                );
+            }
+        }
+        assert!(Bvh::new(&[], &[]).nodes.len() == 1);
     }
 
     #[test]
