@@ -758,7 +758,14 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let load_s = t0.elapsed().as_secs_f64();
     let progress = Progress::new(job.progress && input.mesh.face_count() >= LARGE_FACES);
     progress.stage("field, critical points and Reeb graph");
-    let topo = pipeline::topology(&input.mesh, &job.cfg)?;
+    // The input's closest-point hierarchy (for the Hausdorff distance at the end) depends on
+    // the input only: built on the other core while the (sequential) field is solved.
+    let input_tris = input.mesh.face_indices();
+    let (topo, input_bvh) = rayon::join(
+        || pipeline::topology(&input.mesh, &job.cfg),
+        || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),
+    );
+    let topo = topo?;
     progress.stage("charts (contours, rhombi, flow paths, T-junction removal)");
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &job.lopts)?;
     progress.stage("quad mesh");
@@ -767,10 +774,12 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let t_q = std::time::Instant::now();
     let quality = topchart::quad::quad_quality(&quad.mesh);
     let quad_tris = pipeline::quad_triangles(&quad.mesh.quads);
-    let input_tris = input.mesh.face_indices();
-    let hd = pipeline::hausdorff(
+    let quad_bvh = topchart::mesh::bvh::Bvh::new(&quad.mesh.positions, &quad_tris);
+    let hd = pipeline::hausdorff_prebuilt(
         (&quad.mesh.positions, &quad_tris),
+        &quad_bvh,
         (input.mesh.positions(), &input_tris),
+        &input_bvh,
     );
     let quality_s = t_q.elapsed().as_secs_f64();
     progress.stage("writing files");

@@ -757,8 +757,30 @@ pub fn hausdorff(a: (&[[f64; 3]], &[[u32; 3]]), b: (&[[f64; 3]], &[[u32; 3]])) -
         || crate::mesh::bvh::Bvh::new(a.0, a.1),
         || crate::mesh::bvh::Bvh::new(b.0, b.1),
     );
-    let forward = one_way(a, &bvh_b);
-    let backward = one_way(b, &bvh_a);
+    hausdorff_with(a, (&bvh_a, b, &bvh_b))
+}
+
+/// [`hausdorff`] with the hierarchies already built (`bvh_a` of `a`, `bvh_b` of `b`), e.g.
+/// the reference's while other stages ran.
+pub fn hausdorff_prebuilt(
+    a: (&[[f64; 3]], &[[u32; 3]]),
+    bvh_a: &crate::mesh::bvh::Bvh,
+    b: (&[[f64; 3]], &[[u32; 3]]),
+    bvh_b: &crate::mesh::bvh::Bvh,
+) -> Hausdorff {
+    hausdorff_with(a, (bvh_a, b, bvh_b))
+}
+
+fn hausdorff_with(
+    a: (&[[f64; 3]], &[[u32; 3]]),
+    (bvh_a, b, bvh_b): (
+        &crate::mesh::bvh::Bvh,
+        (&[[f64; 3]], &[[u32; 3]]),
+        &crate::mesh::bvh::Bvh,
+    ),
+) -> Hausdorff {
+    let forward = one_way(a, bvh_b);
+    let backward = one_way(b, bvh_a);
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in b.0 {
         for k in 0..3 {
