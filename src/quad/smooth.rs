@@ -368,24 +368,28 @@ impl Repair {
             let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
             ma > mb + 1e-3
         };
-        let mut moved = std::collections::HashSet::new();
+        // Vertices moved (flags and count).
+        let mut moved = vec![false; quads.positions.len()];
+        let mut moved_count = 0;
+        let mut is_bad = vec![false; quads.positions.len()];
         let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
         // A vertex whose search failed stays settled until a vertex of its quads moves: the
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
         for _ in 0..UNTANGLE_SWEEPS {
+            // The non-corner vertices of poor quads, ascending.
             let bad: Vec<usize> = {
-                let mut b = std::collections::BTreeSet::new();
+                is_bad.fill(false);
                 for qi in 0..quads.quads.len() as u32 {
                     if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
                         for &v in &quads.quads[qi as usize] {
                             if quads.kind[v as usize] != VertexKind::Node {
-                                b.insert(v as usize);
+                                is_bad[v as usize] = true;
                             }
                         }
                     }
                 }
-                b.into_iter().collect()
+                (0..is_bad.len()).filter(|&v| is_bad[v]).collect()
             };
             if bad.is_empty() {
                 break;
@@ -401,7 +405,7 @@ impl Repair {
                     continue;
                 }
                 let Some(here) = bvh.closest(p) else {
-                    return moved.len();
+                    return moved_count;
                 };
                 let nrm = normals[here.triangle];
                 // Tangent basis.
@@ -480,13 +484,16 @@ impl Repair {
                         }
                     }
                     improved = true;
-                    moved.insert(v);
+                    if !moved[v] {
+                        moved[v] = true;
+                        moved_count += 1;
+                    }
                 }
             }
             if !improved {
                 break;
             }
         }
-        moved.len()
+        moved_count
     }
 }
