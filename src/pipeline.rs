@@ -757,7 +757,7 @@ pub fn hausdorff(a: (&[[f64; 3]], &[[u32; 3]]), b: (&[[f64; 3]], &[[u32; 3]])) -
         || crate::mesh::bvh::Bvh::new(a.0, a.1),
         || crate::mesh::bvh::Bvh::new(b.0, b.1),
     );
-    hausdorff_with(a, (&bvh_a, b, &bvh_b))
+    hausdorff_prebuilt(a, &bvh_a, b, &bvh_b)
 }
 
 /// [`hausdorff`] with the hierarchies already built (`bvh_a` of `a`, `bvh_b` of `b`), e.g.
@@ -767,17 +767,6 @@ pub fn hausdorff_prebuilt(
     bvh_a: &crate::mesh::bvh::Bvh,
     b: (&[[f64; 3]], &[[u32; 3]]),
     bvh_b: &crate::mesh::bvh::Bvh,
-) -> Hausdorff {
-    hausdorff_with(a, (bvh_a, b, bvh_b))
-}
-
-fn hausdorff_with(
-    a: (&[[f64; 3]], &[[u32; 3]]),
-    (bvh_a, b, bvh_b): (
-        &crate::mesh::bvh::Bvh,
-        (&[[f64; 3]], &[[u32; 3]]),
-        &crate::mesh::bvh::Bvh,
-    ),
 ) -> Hausdorff {
     let forward = one_way(a, bvh_b);
     let backward = one_way(b, bvh_a);
