@@ -1,10 +1,25 @@
 //! Approximate geodesic distances along edges (Dijkstra), used to place extrema.
 
-use std::cmp::Reverse;
+use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use crate::mesh::trimesh::{norm, sub};
 use crate::mesh::{TriMesh, VertexId};
+
+#[derive(PartialEq)]
+struct Item(f64, u32);
+impl Eq for Item {}
+impl PartialOrd for Item {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Item {
+    fn cmp(&self, o: &Self) -> Ordering {
+        // Min-heap on distance, ties by vertex id for determinism.
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
 
 /// The edge graph of a mesh in compressed rows (neighbours and edge lengths), built once for
 /// many Dijkstra runs.
@@ -47,20 +62,14 @@ impl EdgeGraph {
     /// Distances from a set of sources (multi-source Dijkstra).
     pub fn distances(&self, sources: &[VertexId]) -> Vec<f64> {
         let mut d = vec![f64::INFINITY; self.len()];
-        // A min-heap on (distance, vertex), the distance keyed by its bits: distances here
-        // are +0 or positive (sums of edge lengths; NaN never passes `nd < d[u]`), where the
-        // bits order like the values, so it pops in the same order as comparing the values
-        // (then the ids) would, with cheaper comparisons.
-        let mut heap: BinaryHeap<Reverse<(u64, u32)>> =
-            BinaryHeap::with_capacity(self.len() / 8 + 16);
+        let mut heap = BinaryHeap::with_capacity(self.len() / 8 + 16);
         for &s in sources {
             if s.idx() < d.len() {
                 d[s.idx()] = 0.0;
-                heap.push(Reverse((0.0f64.to_bits(), s.0)));
+                heap.push(Item(0.0, s.0));
             }
         }
-        while let Some(Reverse((bits, v))) = heap.pop() {
-            let dv = f64::from_bits(bits);
+        while let Some(Item(dv, v)) = heap.pop() {
             if dv > d[v as usize] {
                 continue;
             }
@@ -73,7 +82,7 @@ impl EdgeGraph {
                 let nd = dv + self.len[k];
                 if nd < d[u] {
                     d[u] = nd;
-                    heap.push(Reverse((nd.to_bits(), u as u32)));
+                    heap.push(Item(nd, u as u32));
                 }
             }
         }
