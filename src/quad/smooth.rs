@@ -277,6 +277,9 @@ impl Repair {
         // Reference normal of every quad: the surface normals at its corners, summed.
         // Measuring against it (not only against the quad's own normal) rejects moves that
         // would flip a whole quad over. Only quads of the near charts are ever measured.
+        // The closest triangle of every vertex is looked up once (a vertex has up to four
+        // quads), on first use.
+        let mut closest_of: Vec<Option<Option<usize>>> = vec![None; n];
         let reference: Vec<[f64; 3]> = quads
             .quads
             .iter()
@@ -285,8 +288,11 @@ impl Repair {
                 let mut r = [0.0; 3];
                 if near.contains(c) {
                     for &i in q {
-                        if let Some(c) = bvh.closest(quads.positions[i as usize]) {
-                            r = add(r, normals[c.triangle]);
+                        let t = *closest_of[i as usize].get_or_insert_with(|| {
+                            bvh.closest(quads.positions[i as usize]).map(|c| c.triangle)
+                        });
+                        if let Some(t) = t {
+                            r = add(r, normals[t]);
                         }
                     }
                 }
@@ -362,24 +368,28 @@ impl Repair {
             let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
             ma > mb + 1e-3
         };
-        let mut moved = std::collections::HashSet::new();
+        // Vertices moved (flags and count).
+        let mut moved = vec![false; quads.positions.len()];
+        let mut moved_count = 0;
+        let mut is_bad = vec![false; quads.positions.len()];
         let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
         // A vertex whose search failed stays settled until a vertex of its quads moves: the
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
         for _ in 0..UNTANGLE_SWEEPS {
+            // The non-corner vertices of poor quads, ascending.
             let bad: Vec<usize> = {
-                let mut b = std::collections::BTreeSet::new();
+                is_bad.fill(false);
                 for qi in 0..quads.quads.len() as u32 {
                     if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
                         for &v in &quads.quads[qi as usize] {
                             if quads.kind[v as usize] != VertexKind::Node {
-                                b.insert(v as usize);
+                                is_bad[v as usize] = true;
                             }
                         }
                     }
                 }
-                b.into_iter().collect()
+                (0..is_bad.len()).filter(|&v| is_bad[v]).collect()
             };
             if bad.is_empty() {
                 break;
@@ -395,7 +405,7 @@ impl Repair {
                     continue;
                 }
                 let Some(here) = bvh.closest(p) else {
-                    return moved.len();
+                    return moved_count;
                 };
                 let nrm = normals[here.triangle];
                 // Tangent basis.
@@ -425,7 +435,13 @@ impl Repair {
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
                     let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
-                    cands.push(c);
+                    // The neighbours' mean is the same candidate at every step (only `v`
+                    // moves) with the same quality, and the best quality so far never falls:
+                    // if it did not win at the first step it never will, and if it won, it
+                    // cannot beat itself. Later steps skip it (same outcome, one query less).
+                    if steps == 1 {
+                        cands.push(c);
+                    }
                     for k in 0..8 {
                         let ang = std::f64::consts::TAU * k as f64 / 8.0;
                         let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
@@ -468,13 +484,16 @@ impl Repair {
                         }
                     }
                     improved = true;
-                    moved.insert(v);
+                    if !moved[v] {
+                        moved[v] = true;
+                        moved_count += 1;
+                    }
                 }
             }
             if !improved {
                 break;
             }
         }
-        moved.len()
+        moved_count
     }
 }
