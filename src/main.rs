@@ -839,8 +839,17 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
             .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
     );
     let t_write = std::time::Instant::now();
-    pipeline::write_quad_outputs(job.out, &quad, &layout)?;
-    pipeline::write_layout_outputs_with(
+    // Each file is written atomically; if a later one (or the pictures) fails, the ones this
+    // run wrote are removed again, so the folder never holds part of a run.
+    let written = |r: Result<(), Error>| -> Result<(), Error> {
+        r.inspect_err(|_| {
+            for f in &expected {
+                let _ = std::fs::remove_file(job.out.join(f));
+            }
+        })
+    };
+    written(pipeline::write_quad_outputs(job.out, &quad, &layout))?;
+    written(pipeline::write_layout_outputs_with(
         job.out,
         &input.mesh,
         &topo,
@@ -848,13 +857,17 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         &params,
         Some(&quad),
         t0.elapsed().as_secs_f64(),
-    )?;
+    ))?;
     let write_s = t_write.elapsed().as_secs_f64();
     let mut render_s = 0.0;
     if let Some(size) = job.render {
         progress.stage("pictures");
         let t_r = std::time::Instant::now();
-        topchart::render::render_dir(job.out, size as usize)?;
+        written(
+            topchart::render::render_dir(job.out, size as usize)
+                .map(|_| ())
+                .map_err(Error::from),
+        )?;
         render_s = t_r.elapsed().as_secs_f64();
     }
     progress.finish();
@@ -1035,6 +1048,15 @@ fn remesh(
 
 fn demo(args: &DemoArgs) -> Result<ExitCode, Error> {
     let size = args.render.size()?;
+    // Option errors before the banner.
+    let qopts = quad_options(&QuadArgs {
+        edge_length: None,
+        quads: args.quads,
+        smooth: 0,
+        no_repair: false,
+        stretch_steps: topchart::quad::DEFAULT_STRETCH_ITERATIONS,
+        refine_rounds: topchart::quad::DEFAULT_REFINE_ROUNDS as u32,
+    })?;
     let mut summaries = Vec::new();
     if !args.quiet && !args.json {
         println!(
@@ -1053,14 +1075,7 @@ fn demo(args: &DemoArgs) -> Result<ExitCode, Error> {
             cfg: field_config(&FieldArgs::default_args())?,
             laplacian: "clamped".into(),
             lopts: topchart::chart::LayoutOptions::default(),
-            qopts: quad_options(&QuadArgs {
-                edge_length: None,
-                quads: args.quads,
-                smooth: 0,
-                no_repair: false,
-                stretch_steps: topchart::quad::DEFAULT_STRETCH_ITERATIONS,
-                refine_rounds: topchart::quad::DEFAULT_REFINE_ROUNDS as u32,
-            })?,
+            qopts,
             render: Some(size),
             progress: !args.quiet,
         };

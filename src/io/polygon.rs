@@ -119,9 +119,25 @@ impl SoupBuilder {
         if self.soup.triangles.is_empty() {
             Err(IoError::NoFaces)
         } else {
+            check_triangle_count(self.soup.triangles.len())?;
             Ok(self.soup)
         }
     }
+}
+
+/// Largest number of triangles a mesh may have: its half-edges are numbered with `u32`.
+pub(crate) const MAX_TRIANGLES: u64 = (u32::MAX / 3) as u64;
+
+/// [`IoError::TooLarge`] for more than [`MAX_TRIANGLES`] triangles.
+pub(crate) fn check_triangle_count(n: usize) -> Result<(), IoError> {
+    if n as u64 > MAX_TRIANGLES {
+        return Err(IoError::TooLarge {
+            what: "triangle".into(),
+            count: n as u64,
+            max: MAX_TRIANGLES,
+        });
+    }
+    Ok(())
 }
 
 /// Check that the polygon `p` (at least 4 points) is planar and convex and return the fan apex.
@@ -206,6 +222,16 @@ pub(crate) fn convex_fan_apex(p: &[[f64; 3]]) -> Result<usize, FaceProblem> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// More triangles than `u32` half-edge ids can number is a clear error (found by review:
+    /// the ids wrapped silently past about 1.43e9 triangles).
+    #[test]
+    fn triangle_count_beyond_u32_half_edges_is_too_large() {
+        assert!(check_triangle_count(MAX_TRIANGLES as usize).is_ok());
+        let e = check_triangle_count(MAX_TRIANGLES as usize + 1).unwrap_err();
+        assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
+        assert!(e.to_string().contains("triangle count"), "{e}");
+    }
 
     #[test]
     fn square_is_convex() {
