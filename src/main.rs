@@ -839,17 +839,8 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
             .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
     );
     let t_write = std::time::Instant::now();
-    // Each file is written atomically; if a later one (or the pictures) fails, the ones this
-    // run wrote are removed again, so the folder never holds part of a run.
-    let written = |r: Result<(), Error>| -> Result<(), Error> {
-        r.inspect_err(|_| {
-            for f in &expected {
-                let _ = std::fs::remove_file(job.out.join(f));
-            }
-        })
-    };
-    written(pipeline::write_quad_outputs(job.out, &quad, &layout))?;
-    written(pipeline::write_layout_outputs_with(
+    pipeline::write_quad_outputs(job.out, &quad, &layout)?;
+    pipeline::write_layout_outputs_with(
         job.out,
         &input.mesh,
         &topo,
@@ -857,17 +848,13 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         &params,
         Some(&quad),
         t0.elapsed().as_secs_f64(),
-    ))?;
+    )?;
     let write_s = t_write.elapsed().as_secs_f64();
     let mut render_s = 0.0;
     if let Some(size) = job.render {
         progress.stage("pictures");
         let t_r = std::time::Instant::now();
-        written(
-            topchart::render::render_dir(job.out, size as usize)
-                .map(|_| ())
-                .map_err(Error::from),
-        )?;
+        topchart::render::render_dir(job.out, size as usize)?;
         render_s = t_r.elapsed().as_secs_f64();
     }
     progress.finish();
