@@ -552,8 +552,7 @@ fn field(run: &RunArgs, args: &FieldArgs) -> Result<ExitCode, Error> {
     let (mesh, out) = (run.mesh.as_str(), run.output.as_path());
     let cfg = field_config(args)?;
     let input = pipeline::load(mesh, run.largest_component)?;
-    let cfg = pipeline::in_mesh_numbering(&cfg, &input.info)?;
-    let topo = pipeline::topology(&input.mesh, &cfg)?;
+    let topo = pipeline::topology_of(&input, &cfg)?;
     pipeline::prepare_output_dir(out, &["field.ply", "reeb.json"], run.force)?;
     pipeline::write_field_outputs(out, &input.mesh, &topo)?;
     let (nmin, nmax, nsad) = critical::count(&topo.critical_points);
@@ -635,8 +634,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let cfg = field_config(fargs)?;
     let lopts = layout_options(largs)?;
     let input = pipeline::load(mesh, run.largest_component)?;
-    let cfg = pipeline::in_mesh_numbering(&cfg, &input.info)?;
-    let topo = pipeline::topology(&input.mesh, &cfg)?;
+    let topo = pipeline::topology_of(&input, &cfg)?;
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
     let params = pipeline::LayoutParameters::new(
@@ -795,10 +793,9 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     progress.stage("field, critical points and Reeb graph");
     // The input's closest-point hierarchy (for the Hausdorff distance at the end) depends on
     // the input only: built on the other core while the (sequential) field is solved.
-    let cfg = pipeline::in_mesh_numbering(&job.cfg, &input.info)?;
     let input_tris = input.mesh.face_indices();
     let (topo, input_bvh) = rayon::join(
-        || pipeline::topology(&input.mesh, &cfg),
+        || pipeline::topology_of(&input, &job.cfg),
         || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),
     );
     let topo = topo?;

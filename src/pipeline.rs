@@ -157,6 +157,12 @@ pub fn in_mesh_numbering(cfg: &FieldConfig, info: &BuildInfo) -> Result<FieldCon
     Ok(out)
 }
 
+/// [`topology`] of a loaded input, with the vertex numbers of `cfg` read as file positions
+/// ([`in_mesh_numbering`]).
+pub fn topology_of(input: &Input, cfg: &FieldConfig) -> Result<Topology, Error> {
+    topology(&input.mesh, &in_mesh_numbering(cfg, &input.info)?)
+}
+
 /// Field stage options: the field and its simplification.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FieldConfig {

@@ -633,11 +633,14 @@ pub fn build_layout(
     // into one corridor, blocked by barriers, or a sliver) usually can at another: the paper's
     // `d` sets the distance between adjacent flow paths. Retry a few other sizes before
     // giving up; the layout records the size it was built with.
-    let first = match build_unfolded(mesh, topo, opts, t0) {
-        Ok(mut l) => {
-            l.d = opts.d;
-            return Ok(l);
-        }
+    let at = |o: &LayoutOptions| {
+        build_unfolded(mesh, topo, o, t0).map(|mut l| {
+            l.d = o.d;
+            l
+        })
+    };
+    let first = match at(opts) {
+        Ok(l) => return Ok(l),
         Err(e) => e,
     };
     if !matches!(first, LayoutError::Trace(_) | LayoutError::Failed(_)) {
@@ -648,13 +651,12 @@ pub fn build_layout(
             d: opts.d * factor,
             ..*opts
         };
-        match build_unfolded(mesh, topo, &o, t0) {
-            Ok(mut l) => {
+        match at(&o) {
+            Ok(l) => {
                 debug_note(format_args!(
                     "layout with d = {} failed ({first}); built with d = {}",
                     opts.d, o.d
                 ));
-                l.d = o.d;
                 return Ok(l);
             }
             Err(e) => debug_note(format_args!("retry with d = {}: {e}", o.d)),

@@ -236,27 +236,49 @@ impl BuildContext<'_> {
     }
 }
 
-impl Bvh {
-    /// Builds the hierarchy over triangles given by vertex positions and index triples.
+/// The usable triangles of a build (numbered from 0 in this order), their centroids and
+/// boxes; the corner positions are copied once, at the end, in leaf order.
+struct Prepared<'a> {
+    valid: Vec<&'a [u32; 3]>,
+    centroids: Vec<[f64; 3]>,
+    /// Every triangle's box once (a node's box is the union of its triangles' boxes: the
+    /// same min / max as over their vertices).
+    boxes: Vec<([f64; 3], [f64; 3])>,
+}
+
+impl<'a> Prepared<'a> {
     /// Triangles with an index out of range are skipped.
-    pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
-        // The usable triangles (numbered from 0 in this order), their centroids and boxes;
-        // the corner positions are copied once, at the end, in leaf order.
+    fn new(positions: &[[f64; 3]], triangles: &'a [[u32; 3]]) -> Self {
         let valid: Vec<&[u32; 3]> = triangles
             .iter()
             .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
             .collect();
-        let corners = |t: &[u32; 3]| t.map(|i| positions[i as usize]);
-        let count = valid.len();
-        let mut centroids: Vec<[f64; 3]> = Vec::with_capacity(count);
-        // Every triangle's box once (a node's box is the union of its triangles' boxes:
-        // the same min / max as over their vertices).
-        let mut boxes: Vec<([f64; 3], [f64; 3])> = Vec::with_capacity(count);
+        let mut centroids = Vec::with_capacity(valid.len());
+        let mut boxes = Vec::with_capacity(valid.len());
         for t in &valid {
-            let t = corners(t);
+            let t = t.map(|i| positions[i as usize]);
             centroids.push(scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0));
             boxes.push(box_of(&t));
         }
+        Self {
+            valid,
+            centroids,
+            boxes,
+        }
+    }
+}
+
+impl Bvh {
+    /// Builds the hierarchy over triangles given by vertex positions and index triples.
+    /// Triangles with an index out of range are skipped.
+    pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
+        let Prepared {
+            valid,
+            centroids,
+            boxes,
+        } = Prepared::new(positions, triangles);
+        let corners = |t: &[u32; 3]| t.map(|i| positions[i as usize]);
+        let count = valid.len();
         let mut order: Vec<u32> = (0..count as u32).collect();
         let empty = Node {
             lo: [0.0; 3],
@@ -281,23 +303,13 @@ impl Bvh {
     /// The original sequential build (the reference [`Bvh::new`] must equal).
     #[cfg(test)]
     fn new_sequential(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
-        // The usable triangles (numbered from 0 in this order), their centroids and boxes;
-        // the corner positions are copied once, at the end, in leaf order.
-        let valid: Vec<&[u32; 3]> = triangles
-            .iter()
-            .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
-            .collect();
+        let Prepared {
+            valid,
+            centroids,
+            boxes,
+        } = Prepared::new(positions, triangles);
         let corners = |t: &[u32; 3]| t.map(|i| positions[i as usize]);
         let count = valid.len();
-        let mut centroids: Vec<[f64; 3]> = Vec::with_capacity(count);
-        // Every triangle's box once (a node's box is the union of its triangles' boxes:
-        // the same min / max as over their vertices).
-        let mut boxes: Vec<([f64; 3], [f64; 3])> = Vec::with_capacity(count);
-        for t in &valid {
-            let t = corners(t);
-            centroids.push(scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0));
-            boxes.push(box_of(&t));
-        }
         let mut order: Vec<u32> = (0..count as u32).collect();
         // Leaves hold 2 to 4 triangles (median splits of more than 4), so there are at most
         // about `count / 2` leaves and `count` nodes.
