@@ -7,7 +7,8 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::field::{
-    Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, SimpleFunction, compute_field,
+    Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, SimpleFunction,
+    compute_field_prepared, prepare_field,
 };
 use crate::io::{IoError, PlyOut, PlyValues};
 use crate::mesh::{BuildInfo, InvalidMesh, MeshStats, TriMesh, TriangleSoup, shapes, soup_stats};
@@ -238,8 +239,14 @@ pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
 /// Computes field, critical points and Reeb graph.
 pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
-    let opts = resolve_extrema(mesh, &cfg.field);
-    let field = compute_field(mesh, &opts)?;
+    // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
+    // ordering (which do not depend on where the extrema go) on the other.
+    let (opts, prep) = rayon::join(
+        || resolve_extrema(mesh, &cfg.field),
+        || prepare_field(mesh, &cfg.field),
+    );
+    // A failed preparation is redone (and its error reported) after the constraints'.
+    let field = compute_field_prepared(mesh, &opts, prep.ok().flatten())?;
     let mut function = SimpleFunction::new(&field.values);
     let eps = cfg
         .persistence

@@ -5,8 +5,9 @@ use crate::mesh::trimesh::{dot, norm, sub};
 use crate::mesh::{TriMesh, VertexId};
 
 use super::geodesic::{diameter_endpoints, nearest_vertex};
+use super::grounded::GroundedSolver;
 use super::laplacian::{LaplacianKind, laplacian, lumped_mass};
-use super::solver::{DirichletSolver, SolverError, SymmetricMatrix};
+use super::solver::{DirichletSolver, MIXED_PRECISION_MIN, SolverError, SymmetricMatrix};
 
 /// Which function drives the layout.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -277,32 +278,90 @@ fn ordering_positions(mesh: &TriMesh) -> Option<&[[f64; 3]]> {
 /// Solves a Dirichlet problem for `matrix` with one step of iterative refinement (so the
 /// solution is accurate to near machine precision, which keeps the maximum principle exact
 /// in flat regions).
+///
+/// With `ordering` (a fill-reducing ordering of the whole of `matrix`, see
+/// [`super::ordering::fill_ordering`]) the free block is ordered by it, and the factor's
+/// condition check runs on the other core beside the solve.
 fn dirichlet(
     matrix: &SymmetricMatrix,
     cons: &[(VertexId, f64)],
-    positions: Option<&[[f64; 3]]>,
+    ordering: Option<&[usize]>,
 ) -> Result<Vec<f64>, FieldError> {
     let idx: Vec<usize> = cons.iter().map(|c| c.0.idx()).collect();
     let vals: Vec<f64> = cons.iter().map(|c| c.1).collect();
-    let solver = DirichletSolver::with_positions(matrix, &idx, positions)?;
-    let mut x = solver.solve(&vals, None)?;
-    let zeros = vec![0.0; vals.len()];
-    // Mixed-precision solves iterate to f64 round-off themselves.
-    let steps = usize::from(solver.precision() == crate::field::solver::Precision::Double);
-    for _ in 0..steps {
-        let mut r = matrix.mul_vec(&x)?;
-        for v in &mut r {
-            *v = -*v;
+    let solve = |solver: &DirichletSolver| -> Result<Vec<f64>, SolverError> {
+        let mut x = solver.solve(&vals, None)?;
+        let zeros = vec![0.0; vals.len()];
+        // Mixed-precision solves iterate to f64 round-off themselves.
+        let steps = usize::from(solver.precision() == crate::field::solver::Precision::Double);
+        for _ in 0..steps {
+            let mut r = matrix.mul_vec(&x)?;
+            for v in &mut r {
+                *v = -*v;
+            }
+            let d = solver.solve(&zeros, Some(&r))?;
+            for (a, b) in x.iter_mut().zip(d) {
+                *a += b;
+            }
         }
-        let d = solver.solve(&zeros, Some(&r))?;
-        for (a, b) in x.iter_mut().zip(d) {
-            *a += b;
+        Ok(x)
+    };
+    let mut x = match ordering {
+        Some(ord) => {
+            let solver = DirichletSolver::with_full_ordering_unchecked(matrix, &idx, ord)?;
+            let (checked, x) = rayon::join(|| solver.check_condition(), || solve(&solver));
+            checked?;
+            x?
         }
-    }
+        None => solve(&DirichletSolver::new(matrix, &idx)?)?,
+    };
     for &(v, val) in cons {
         x[v.idx()] = val;
     }
     Ok(x)
+}
+
+/// What a harmonic or bi-harmonic field's solve needs that does not depend on where its
+/// extrema are: the Laplacian and (harmonic fields) a fill-reducing ordering of it. Made by
+/// [`prepare_field`], e.g. on one core while the other finds the extrema, and used by
+/// [`compute_field_prepared`].
+#[derive(Debug)]
+pub struct FieldPrep {
+    kind: FieldKind,
+    laplacian_kind: LaplacianKind,
+    laplacian: SymmetricMatrix,
+    ordering: Option<Vec<usize>>,
+    /// Harmonic fields below [`MIXED_PRECISION_MIN`] unknowns: the Laplacian grounded at
+    /// vertex 0, factored ([`GroundedSolver`]). `None` when that failed (e.g. a mesh of
+    /// several components): the Dirichlet block is then factored once the extrema are known.
+    grounded: Option<GroundedSolver>,
+}
+
+/// The constraint-independent part of `opts`'s field ([`FieldPrep`]); `Ok(None)` for fields
+/// without extrema (height, eigen, distance, values), which need no preparation.
+pub fn prepare_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Option<FieldPrep>, FieldError> {
+    if !opts.kind.uses_extrema() {
+        return Ok(None);
+    }
+    let l = laplacian(mesh, opts.laplacian)?;
+    let harmonic = opts.kind == FieldKind::Harmonic;
+    let ordering = if harmonic {
+        super::ordering::fill_ordering(&l, ordering_positions(mesh))
+    } else {
+        None
+    };
+    // Mixed-precision factors solve by iteration, too slow for the capacitance method's
+    // several right-hand sides: big meshes factor the Dirichlet block instead.
+    let grounded = (harmonic && l.n() > 1 && l.n() < MIXED_PRECISION_MIN)
+        .then(|| GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()).ok())
+        .flatten();
+    Ok(Some(FieldPrep {
+        kind: opts.kind.clone(),
+        laplacian_kind: opts.laplacian,
+        laplacian: l,
+        ordering,
+        grounded,
+    }))
 }
 
 /// [`dirichlet`] on the symmetrically scaled system `S A S y = S b`, `x = S y`, with
@@ -340,11 +399,30 @@ fn dirichlet_scaled(
 /// Computes the field (without simplification or simple-making; see
 /// [`crate::topology::simplify`] and [`super::simple::SimpleFunction`]).
 pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, FieldError> {
+    compute_field_prepared(mesh, opts, None)
+}
+
+/// [`compute_field`] with the constraint-independent work already done ([`prepare_field`]
+/// for the same mesh and options; ignored if made for another field or Laplacian). Without
+/// it, a harmonic or bi-harmonic field prepares it on one core while the other finds the
+/// extrema.
+pub fn compute_field_prepared(
+    mesh: &TriMesh,
+    opts: &FieldOptions,
+    prep: Option<FieldPrep>,
+) -> Result<Field, FieldError> {
     let kind = &opts.kind;
     let n = mesh.vertex_count();
     let (values, maxima, minima, cons) = match kind {
         FieldKind::Harmonic | FieldKind::Biharmonic => {
-            let (maxima, minima, cons) = constraints(mesh, opts)?;
+            let prep = prep.filter(|p| {
+                p.kind == *kind && p.laplacian_kind == opts.laplacian && p.laplacian.n() == n
+            });
+            let (cons, prep) = match prep {
+                Some(p) => (constraints(mesh, opts), Ok(Some(p))),
+                None => rayon::join(|| constraints(mesh, opts), || prepare_field(mesh, opts)),
+            };
+            let (maxima, minima, cons) = cons?;
             let first = cons.first().map(|c| c.1);
             if first.is_none() || cons.iter().all(|c| Some(c.1) == first) {
                 return Err(FieldError::TooFewConstraints(
@@ -355,9 +433,27 @@ pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, Field
                     },
                 ));
             }
-            let l = laplacian(mesh, opts.laplacian)?;
+            let Some(FieldPrep {
+                laplacian: l,
+                ordering,
+                grounded,
+                ..
+            }) = prep?
+            else {
+                return Err(FieldError::Solver(SolverError::Internal(
+                    "no Laplacian for a field with extrema".into(),
+                )));
+            };
             let x = if *kind == FieldKind::Harmonic {
-                dirichlet(&l, &cons, ordering_positions(mesh))?
+                let idx: Vec<usize> = cons.iter().map(|c| c.0.idx()).collect();
+                let vals: Vec<f64> = cons.iter().map(|c| c.1).collect();
+                // Any failure of the capacitance solve (a singular grounded Laplacian, a
+                // badly conditioned capacitance system) falls back to eliminating the
+                // constraints, which also names the problem precisely.
+                match grounded.as_ref().map(|g| g.dirichlet(&l, &idx, &vals)) {
+                    Some(Ok(x)) => x,
+                    _ => dirichlet(&l, &cons, ordering.as_deref())?,
+                }
             } else {
                 let b = SymmetricMatrix::bilaplacian(&l, &lumped_mass(mesh))?;
                 match dirichlet(&b, &cons, None) {

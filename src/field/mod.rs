@@ -4,6 +4,8 @@
 //! - [`solver`]: sparse symmetric matrices, Cholesky (factor once, solve many), Dirichlet
 //!   elimination.
 //! - [`eigen`]: smallest generalized eigenpairs `L φ = λ M φ` (shift-invert).
+//! - [`grounded`]: Dirichlet problems with constraints chosen after the factorization
+//!   (capacitance matrix on the grounded Laplacian).
 //! - [`ordering`]: nested dissection by coordinate planes (fill-reducing ordering).
 //! - [`laplacian`]: cotangent / clamped / uniform Laplacians and the lumped mass.
 //! - [`geodesic`]: edge-graph distances, diameter endpoints, farthest-point sampling.
@@ -13,11 +15,15 @@
 pub mod eigen;
 pub mod fields;
 pub mod geodesic;
+pub mod grounded;
 pub mod laplacian;
 pub mod ordering;
 pub mod simple;
 pub mod solver;
 
-pub use fields::{Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, compute_field};
+pub use fields::{
+    Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, FieldPrep, compute_field,
+    compute_field_prepared, prepare_field,
+};
 pub use laplacian::LaplacianKind;
 pub use simple::SimpleFunction;

@@ -33,6 +33,46 @@ pub struct Adjacency<'a> {
     pub row_idx: &'a [usize],
 }
 
+/// A fill-reducing ordering of the symmetric matrix `a` (`perm[k]` is the unknown numbered
+/// `k`): [`coordinate_nested_dissection`] when `positions` are given (one per unknown) and
+/// there are at least [`COORDINATE_ORDERING_MIN`] unknowns, else approximate minimum degree.
+/// It depends on the pattern (and positions) only, so for a mesh Laplacian it can be
+/// computed before the Dirichlet constraints are chosen and restricted to the free unknowns
+/// afterwards ([`crate::field::solver::DirichletSolver`] does that). `None` when faer's
+/// minimum degree fails (out of memory).
+pub fn fill_ordering(
+    a: &crate::field::solver::SymmetricMatrix,
+    positions: Option<&[[f64; 3]]>,
+) -> Option<Vec<usize>> {
+    let m = a.as_faer();
+    let n = a.n();
+    if let Some(pos) = positions.filter(|p| p.len() == n && n >= COORDINATE_ORDERING_MIN) {
+        let sym = m.symbolic();
+        return coordinate_nested_dissection(
+            pos,
+            Adjacency {
+                col_ptr: sym.col_ptr(),
+                row_idx: sym.row_idx(),
+            },
+        );
+    }
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::sparse::linalg::amd;
+    let mut perm = vec![0usize; n];
+    let mut inv = vec![0usize; n];
+    let req = amd::order_maybe_unsorted_scratch::<usize>(n, a.nnz());
+    let mut buf = MemBuffer::try_new(req).ok()?;
+    amd::order_maybe_unsorted(
+        &mut perm,
+        &mut inv,
+        m.symbolic(),
+        amd::Control::default(),
+        MemStack::new(&mut buf),
+    )
+    .ok()?;
+    Some(perm)
+}
+
 /// A nested-dissection ordering of the pattern `adj` whose unknown `i` sits at `pos[i]`:
 /// `perm[k]` is the unknown numbered `k`, a permutation of `0..n`. `None` when the lengths
 /// disagree or a position is not finite.

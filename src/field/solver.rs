@@ -447,6 +447,32 @@ impl SymmetricMatrix {
         Ok(build_csc(self.n, &entries))
     }
 
+    /// This matrix with `w` added to the diagonal entry `(i, i)` (stored or not).
+    pub fn with_diagonal_entry_added(&self, i: usize, w: f64) -> Result<Self, SolverError> {
+        if i >= self.n {
+            return Err(SolverError::IndexOutOfRange {
+                index: i,
+                n: self.n,
+            });
+        }
+        if !w.is_finite() {
+            return Err(SolverError::NonFinite { row: i, col: i });
+        }
+        let (a, b) = (self.col_ptr[i], self.col_ptr[i + 1]);
+        match self.row_idx[a..b].binary_search(&i) {
+            Ok(k) => {
+                let mut out = self.clone();
+                out.values[a + k] += w;
+                Ok(out)
+            }
+            Err(_) => {
+                let mut d = vec![0.0; self.n];
+                d[i] = w;
+                self.add_diagonal(&d)
+            }
+        }
+    }
+
     /// All stored entries as full-storage triplets.
     pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::with_capacity(self.nnz());
@@ -637,6 +663,8 @@ fn numeric_f64(
 #[derive(Debug)]
 pub struct Cholesky {
     n: usize,
+    /// `‖A‖∞` of the factored matrix (for [`Cholesky::check_condition`]).
+    norm: f64,
     /// `None` only for `n == 0`. Shared (not copied) by [`Cholesky::refactor_owned`] factors
     /// of matrices with the same pattern.
     symbolic: Option<Arc<Symbolic>>,
@@ -707,6 +735,16 @@ impl Cholesky {
         Self::factor_cow(Cow::Owned(a), precision, Some(perm))
     }
 
+    /// [`Cholesky::factor_ordered`] without the condition check (`perm` `None` or of another
+    /// length: minimum degree): run [`Cholesky::check_condition`] before trusting solutions.
+    pub(crate) fn factor_ordered_unchecked(
+        a: SymmetricMatrix,
+        perm: Option<&[usize]>,
+    ) -> Result<Self, SolverError> {
+        let precision = Self::auto_precision(&a);
+        Self::factor_checked(Cow::Owned(a), precision, perm, Reuse::No, false)
+    }
+
     /// The factorization; a borrowed matrix is copied only when a mixed-precision factor
     /// keeps it.
     fn factor_cow(
@@ -752,11 +790,24 @@ impl Cholesky {
         perm: Option<&[usize]>,
         reuse: Reuse,
     ) -> Result<Self, SolverError> {
+        Self::factor_checked(a, precision, perm, reuse, true)
+    }
+
+    /// [`Cholesky::factor_reusing`], with the condition check ([`Cholesky::check_condition`])
+    /// when `check` is set.
+    fn factor_checked(
+        a: Cow<'_, SymmetricMatrix>,
+        precision: Precision,
+        perm: Option<&[usize]>,
+        reuse: Reuse,
+        check: bool,
+    ) -> Result<Self, SolverError> {
         let n = a.n;
         let perm = perm.filter(|p| p.len() == n);
         if n == 0 {
             return Ok(Self {
                 n,
+                norm: 0.0,
                 symbolic: None,
                 factor: Factor::Double(Vec::new()),
             });
@@ -852,20 +903,30 @@ impl Cholesky {
         };
         let chol = Self {
             n,
+            norm,
             symbolic: Some(shared),
             factor,
         };
-        // Cheap singularity detection: ||A|| ||A^{-1} b|| / ||b|| is a lower
-        // bound on cond_inf(A).
-        let b: Vec<f64> = (0..n).map(|i| 1.0 + 0.5 * hash_unit(i, 7)).collect();
-        let x = chol.solve(&b)?;
+        if check {
+            chol.check_condition()?;
+        }
+        Ok(chol)
+    }
+
+    /// Cheap singularity detection, one solve: `‖A‖ ‖A⁻¹ b‖ / ‖b‖` (a lower bound on
+    /// `cond∞(A)`, exact for an M-matrix such as a Dirichlet Laplacian block, whose inverse
+    /// is positive) above `1e14` → [`SolverError::NotPositiveDefinite`]. Every factorization
+    /// runs it, except [`DirichletSolver::solve_checked`]'s, which runs it beside the solve.
+    pub(crate) fn check_condition(&self) -> Result<(), SolverError> {
+        let b: Vec<f64> = (0..self.n).map(|i| 1.0 + 0.5 * hash_unit(i, 7)).collect();
+        let x = self.solve(&b)?;
         let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let bmax = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let est = norm * xmax / bmax;
+        let est = self.norm * xmax / bmax;
         if !est.is_finite() || est > SINGULAR_CONDITION {
             return Err(SolverError::NotPositiveDefinite);
         }
-        Ok(chol)
+        Ok(())
     }
 
     /// The factor's precision.
@@ -1085,6 +1146,54 @@ impl DirichletSolver {
                 _ => Cholesky::factor_owned(sub),
             }
         })
+    }
+
+    /// [`DirichletSolver::new`] ordered by `ordering`, a fill-reducing ordering of the whole
+    /// of `l` (`ordering[k]` is the index numbered `k`, e.g. from
+    /// [`super::ordering::fill_ordering`], computed before the constraints were known)
+    /// restricted to the free indices; approximate minimum degree when its length is not
+    /// `n`. Without the condition check of [`Cholesky::factor`]: run
+    /// [`DirichletSolver::check_condition`] (e.g. beside the first solve) before trusting a
+    /// solution.
+    pub(crate) fn with_full_ordering_unchecked(
+        l: &SymmetricMatrix,
+        constrained: &[usize],
+        ordering: &[usize],
+    ) -> Result<Self, SolverError> {
+        Self::build(l, constrained, |sub, free| {
+            let perm: Option<Vec<usize>> = (ordering.len() == l.n).then(|| {
+                let mut local = vec![usize::MAX; l.n];
+                for (k, &f) in free.iter().enumerate() {
+                    local[f] = k;
+                }
+                // Each free index once (a repeated entry is dropped: then the length is
+                // short and minimum degree is used).
+                ordering
+                    .iter()
+                    .filter_map(|&v| {
+                        let k = local.get_mut(v)?;
+                        let out = (*k != usize::MAX).then_some(*k);
+                        *k = usize::MAX;
+                        out
+                    })
+                    .collect()
+            });
+            let precision = Cholesky::auto_precision(&sub);
+            Cholesky::factor_checked(
+                Cow::Owned(sub),
+                precision,
+                perm.as_deref(),
+                Reuse::No,
+                false,
+            )
+        })
+    }
+
+    /// The condition check that [`DirichletSolver::new`] runs and
+    /// [`DirichletSolver::with_full_ordering_unchecked`] leaves out: one solve;
+    /// [`SolverError::NotPositiveDefinite`] when the free block is numerically singular.
+    pub(crate) fn check_condition(&self) -> Result<(), SolverError> {
+        self.factor.check_condition()
     }
 
     /// [`DirichletSolver::new`], keeping what [`DirichletSolver::refactor`] needs to reuse

@@ -1,0 +1,291 @@
+//! Dirichlet problems of a Laplacian whose constraints are chosen after it is factored: the
+//! capacitance-matrix method on the grounded Laplacian.
+//!
+//! A connected mesh's Laplacian `L` is singular (constants are in its kernel); grounded at one
+//! vertex `g`, `L_g = L + w e_g e_gᵀ` is positive definite and can be factored before anyone
+//! knows where the field's extrema go — on one core while the other core looks for them. A
+//! Dirichlet problem `x_C = v`, `(L x)_i = b_i` off `C` is then solved with `|S|` columns of
+//! `L_g⁻¹` (`S = C ∪ {g}`) and an `|S| × |S|` dense system: `L_g x` differs from `b` only on
+//! `S`, so `x = L_g⁻¹ b̃ + G μ` with `b̃` the right-hand side zeroed on `S`,
+//! `G = L_g⁻¹ E_S`, and `μ` fixed by the `|S|` conditions `x_c = v_c` (and, when `g` is free,
+//! `(L x)_g = b_g`, i.e. `μ_g − w x_g = b_g`). One step of iterative refinement follows, as
+//! for [`super::solver::DirichletSolver`] solves of harmonic fields.
+//!
+//! The result is the solution of the same linear system as
+//! [`super::solver::DirichletSolver`] gives (they differ at round-off level).
+
+use super::solver::{Cholesky, SolverError, SymmetricMatrix};
+
+/// `L_g = L + w e_g e_gᵀ`, factored. Made by [`GroundedSolver::new_unchecked`]; see the
+/// module documentation.
+#[derive(Debug)]
+pub struct GroundedSolver {
+    n: usize,
+    ground: usize,
+    weight: f64,
+    factor: Cholesky,
+}
+
+impl GroundedSolver {
+    /// Grounds `l` at its vertex `ground` with weight `l[g][g]` (so the system stays as well
+    /// scaled as `l`) and factors it with the fill-reducing `ordering` of `l` (minimum degree
+    /// when `None`). Without the condition check: [`GroundedSolver::dirichlet`] runs it.
+    /// Errors: `ground` out of range, a non-positive diagonal there, or the factorization's.
+    pub fn new_unchecked(
+        l: &SymmetricMatrix,
+        ground: usize,
+        ordering: Option<&[usize]>,
+    ) -> Result<Self, SolverError> {
+        let n = l.n();
+        if ground >= n {
+            return Err(SolverError::IndexOutOfRange { index: ground, n });
+        }
+        let weight = l.get(ground, ground);
+        if !(weight > 0.0 && weight.is_finite()) {
+            return Err(SolverError::NotPositiveDefinite);
+        }
+        let lg = l.with_diagonal_entry_added(ground, weight)?;
+        let factor = Cholesky::factor_ordered_unchecked(lg, ordering)?;
+        Ok(Self {
+            n,
+            ground,
+            weight,
+            factor,
+        })
+    }
+
+    /// Solves `(L x)_i = 0` off `constrained`, `x[constrained[k]] = values[k]`, for the `l` this
+    /// solver was made from, with one step of iterative refinement. The factor's condition
+    /// check runs beside the first solve. Errors: lengths or indices wrong, a repeated
+    /// constraint, no constraint, a numerically singular grounded Laplacian or capacitance
+    /// system ([`SolverError::NotPositiveDefinite`]).
+    pub fn dirichlet(
+        &self,
+        l: &SymmetricMatrix,
+        constrained: &[usize],
+        values: &[f64],
+    ) -> Result<Vec<f64>, SolverError> {
+        let n = self.n;
+        if l.n() != n {
+            return Err(SolverError::DimensionMismatch {
+                expected: n,
+                found: l.n(),
+            });
+        }
+        if constrained.len() != values.len() {
+            return Err(SolverError::DimensionMismatch {
+                expected: constrained.len(),
+                found: values.len(),
+            });
+        }
+        if constrained.is_empty() {
+            return Err(SolverError::NotPositiveDefinite);
+        }
+        if let Some(p) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SolverError::NonFinite { row: p, col: 0 });
+        }
+        let mut seen = vec![false; n];
+        for &c in constrained {
+            if c >= n {
+                return Err(SolverError::IndexOutOfRange { index: c, n });
+            }
+            if seen[c] {
+                return Err(SolverError::DuplicateConstraint { index: c });
+            }
+            seen[c] = true;
+        }
+        // S = C, then g when it is free.
+        let mut s: Vec<usize> = constrained.to_vec();
+        let ground_free = !seen[self.ground];
+        if ground_free {
+            s.push(self.ground);
+        }
+        let m = s.len();
+        // G = L_g⁻¹ E_S (column-major n × m), beside the condition check.
+        let mut g = vec![0.0f64; n * m];
+        for (k, &v) in s.iter().enumerate() {
+            g[k * n + v] = 1.0;
+        }
+        let (checked, solved) = rayon::join(
+            || self.factor.check_condition(),
+            || self.factor.solve_many_in_place(&mut g, m),
+        );
+        checked?;
+        solved?;
+        // The capacitance matrix: rows are the conditions, columns the unknowns μ_s.
+        let mut cap = vec![0.0f64; m * m];
+        for (r, &c) in s.iter().enumerate().take(constrained.len()) {
+            for k in 0..m {
+                cap[r * m + k] = g[k * n + c];
+            }
+        }
+        if ground_free {
+            let r = m - 1;
+            for k in 0..m {
+                cap[r * m + k] = -self.weight * g[k * n + self.ground];
+            }
+            cap[r * m + (m - 1)] += 1.0;
+        }
+        let lu = DenseLu::new(cap, m).ok_or(SolverError::NotPositiveDefinite)?;
+        // First solve: b = 0, so L_g⁻¹ b̃ = 0.
+        let mut rhs: Vec<f64> = values.to_vec();
+        if ground_free {
+            rhs.push(0.0);
+        }
+        let mu = lu.solve(&rhs);
+        let mut x = combine(&g, n, &mu);
+        // Refinement: the correction d with d_C = 0 and (L d)_i = r_i = -(L x)_i off C.
+        let mut r = l.mul_vec(&x)?;
+        for v in &mut r {
+            *v = -*v;
+        }
+        let b_g = r[self.ground];
+        for &v in &s {
+            r[v] = 0.0;
+        }
+        let y = {
+            let mut y = r;
+            self.factor.solve_in_place(&mut y)?;
+            y
+        };
+        let mut rhs: Vec<f64> = constrained.iter().map(|&c| -y[c]).collect();
+        if ground_free {
+            rhs.push(b_g + self.weight * y[self.ground]);
+        }
+        let mu = lu.solve(&rhs);
+        let d = combine(&g, n, &mu);
+        for ((xi, yi), di) in x.iter_mut().zip(&y).zip(&d) {
+            *xi += yi + di;
+        }
+        for (&c, &v) in constrained.iter().zip(values) {
+            x[c] = v;
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(SolverError::NonFinite { row: i, col: 0 });
+        }
+        Ok(x)
+    }
+}
+
+/// `Σ_k mu[k] · column k of g` (column-major, `n` rows).
+fn combine(g: &[f64], n: usize, mu: &[f64]) -> Vec<f64> {
+    let mut x = vec![0.0; n];
+    for (k, &m) in mu.iter().enumerate() {
+        if m != 0.0 {
+            for (xi, gi) in x.iter_mut().zip(&g[k * n..(k + 1) * n]) {
+                *xi += m * gi;
+            }
+        }
+    }
+    x
+}
+
+/// LU factorization with partial pivoting of a small dense row-major matrix.
+struct DenseLu {
+    m: usize,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+}
+
+impl DenseLu {
+    /// `None` when a pivot is zero or not finite (singular to working precision).
+    fn new(mut a: Vec<f64>, m: usize) -> Option<Self> {
+        let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        if !(scale > 0.0 && scale.is_finite()) {
+            return None;
+        }
+        let mut piv: Vec<usize> = (0..m).collect();
+        for k in 0..m {
+            let p = (k..m).max_by(|&i, &j| a[i * m + k].abs().total_cmp(&a[j * m + k].abs()))?;
+            if !(a[p * m + k].abs() > 1e-13 * scale) {
+                return None;
+            }
+            if p != k {
+                for j in 0..m {
+                    a.swap(k * m + j, p * m + j);
+                }
+                piv.swap(k, p);
+            }
+            for i in k + 1..m {
+                let f = a[i * m + k] / a[k * m + k];
+                a[i * m + k] = f;
+                for j in k + 1..m {
+                    a[i * m + j] -= f * a[k * m + j];
+                }
+            }
+        }
+        Some(Self { m, lu: a, piv })
+    }
+
+    fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let m = self.m;
+        let mut x: Vec<f64> = self.piv.iter().map(|&p| b[p]).collect();
+        for i in 0..m {
+            for j in 0..i {
+                x[i] -= self.lu[i * m + j] * x[j];
+            }
+        }
+        for i in (0..m).rev() {
+            for j in i + 1..m {
+                x[i] -= self.lu[i * m + j] * x[j];
+            }
+            x[i] /= self.lu[i * m + i];
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::laplacian::{LaplacianKind, laplacian};
+    use crate::field::solver::DirichletSolver;
+    use crate::mesh::TriMesh;
+
+    fn sphere() -> (TriMesh, SymmetricMatrix) {
+        let soup = crate::mesh::shapes::icosphere(3);
+        let (m, _) = TriMesh::from_soup(&soup).expect("icosphere");
+        let l = laplacian(&m, LaplacianKind::Clamped).expect("L");
+        (m, l)
+    }
+
+    /// The capacitance solve agrees with eliminating the constraints, whether or not the
+    /// ground vertex is one of them.
+    #[test]
+    fn grounded_dirichlet_matches_elimination() {
+        let (_, l) = sphere();
+        let n = l.n();
+        for ground in [0, 5, n - 1] {
+            let gs = GroundedSolver::new_unchecked(&l, ground, None).expect("factor");
+            for (cons, vals) in [
+                (vec![3usize, 97], vec![1.0, 0.0]),
+                (vec![0, 41, 300, 512], vec![1.0, 0.0, 0.0, 0.5]),
+                (vec![n - 1, 7, 8], vec![0.0, 1.0, 0.25]),
+            ] {
+                let x = gs.dirichlet(&l, &cons, &vals).expect("grounded");
+                let ds = DirichletSolver::new(&l, &cons).expect("dirichlet");
+                let y = ds.solve(&vals, None).expect("solve");
+                for (a, b) in x.iter().zip(&y) {
+                    assert!((a - b).abs() < 1e-11, "ground {ground}: {a} vs {b}");
+                }
+                for (&c, &v) in cons.iter().zip(&vals) {
+                    assert_eq!(x[c], v);
+                }
+            }
+        }
+    }
+
+    /// Bad constraint lists are errors, not panics.
+    #[test]
+    fn grounded_dirichlet_rejects_bad_constraints() {
+        let (_, l) = sphere();
+        let n = l.n();
+        let gs = GroundedSolver::new_unchecked(&l, 1, None).expect("factor");
+        assert!(gs.dirichlet(&l, &[], &[]).is_err());
+        assert!(gs.dirichlet(&l, &[n], &[1.0]).is_err());
+        assert!(gs.dirichlet(&l, &[2, 2], &[1.0, 0.0]).is_err());
+        assert!(gs.dirichlet(&l, &[2, 3], &[1.0]).is_err());
+        assert!(gs.dirichlet(&l, &[2, 3], &[1.0, f64::NAN]).is_err());
+        assert!(GroundedSolver::new_unchecked(&l, n, None).is_err());
+    }
+}
