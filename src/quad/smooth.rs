@@ -362,17 +362,34 @@ impl Repair {
             out.clear();
             out.extend(around[v].iter().map(|&qi| quad_sj(pos, qi)));
         };
-        // A move must raise the smallest quality around the vertex.
-        let better = |a: &[f64], b: &[f64]| {
-            let ma = a.iter().cloned().fold(f64::INFINITY, f64::min);
-            let mb = b.iter().cloned().fold(f64::INFINITY, f64::min);
-            ma > mb + 1e-3
+        // A move must raise the smallest quality around the vertex by more than 1e-3: a
+        // candidate wins iff the smallest quality of its quads exceeds `bound` = the best
+        // smallest quality so far + 1e-3. `beats` says so, measuring the quads one by one
+        // (the one that was worst first) and stopping at the first at or below the bound —
+        // the same verdict as measuring them all.
+        let smallest = |q: &[f64]| q.iter().cloned().fold(f64::INFINITY, f64::min);
+        let beats = |pos: &[[f64; 3]], v: usize, bound: f64, first: usize| {
+            let qs = &around[v];
+            let mut m = f64::INFINITY;
+            for k in 0..qs.len() {
+                m = m.min(quad_sj(pos, qs[(first + k) % qs.len()]));
+                if m <= bound {
+                    return false;
+                }
+            }
+            m > bound
+        };
+        // Index (in `around[v]`) of the smallest of `q`.
+        let worst = |q: &[f64]| {
+            (0..q.len())
+                .min_by(|&a, &b| q[a].total_cmp(&q[b]))
+                .unwrap_or(0)
         };
         // Vertices moved (flags and count).
         let mut moved = vec![false; quads.positions.len()];
         let mut moved_count = 0;
         let mut is_bad = vec![false; quads.positions.len()];
-        let (mut cand_q, mut best_q) = (Vec::new(), Vec::new());
+        let mut best_q = Vec::new();
         // A vertex whose search failed stays settled until a vertex of its quads moves: the
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
@@ -454,9 +471,9 @@ impl Repair {
                             continue;
                         }
                         quads.positions[v] = q.point;
-                        local(&quads.positions, v, &mut cand_q);
-                        if better(&cand_q, &best_q) {
-                            std::mem::swap(&mut best_q, &mut cand_q);
+                        let bound = smallest(&best_q) + 1e-3;
+                        if beats(&quads.positions, v, bound, worst(&best_q)) {
+                            local(&quads.positions, v, &mut best_q);
                             step_best = Some(q.point);
                         }
                     }
