@@ -45,15 +45,21 @@ pub fn quad_min_scaled_jacobian(p: &[[f64; 3]; 4]) -> f64 {
 pub fn scaled_jacobian_against(p: &[[f64; 3]; 4], n: [f64; 3]) -> f64 {
     let mut m = f64::INFINITY;
     for i in 0..4 {
-        let e1 = sub(p[(i + 1) % 4], p[i]);
-        let e2 = sub(p[(i + 3) % 4], p[i]);
-        let (l1, l2) = (norm(e1), norm(e2));
-        if !(l1 > 0.0 && l2 > 0.0) {
-            return -1.0;
+        match corner_jacobian_against(p, i, n) {
+            Some(j) => m = m.min(j),
+            None => return -1.0,
         }
-        m = m.min(dot(cross(e1, e2), n) / (l1 * l2));
     }
     m
+}
+
+/// The scaled Jacobian of corner `i` of a quad against the normal `n` (`None` when an edge
+/// at the corner has zero length).
+fn corner_jacobian_against(p: &[[f64; 3]; 4], i: usize, n: [f64; 3]) -> Option<f64> {
+    let e1 = sub(p[(i + 1) % 4], p[i]);
+    let e2 = sub(p[(i + 3) % 4], p[i]);
+    let (l1, l2) = (norm(e1), norm(e2));
+    (l1 > 0.0 && l2 > 0.0).then(|| dot(cross(e1, e2), n) / (l1 * l2))
 }
 
 /// Neighbours of every vertex and the quads around it.
@@ -420,6 +426,25 @@ impl Repair {
                 local(&quads.positions, v, &mut best_q);
                 if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                     continue;
+                }
+                // Under the reference metric, the corner of each quad opposite `v` does not
+                // move with `v`: its Jacobian bounds what any move can reach. When the best
+                // so far cannot be beaten by more than 1e-3 below that bound, the search
+                // would fail: skip it (the same outcome; 1e-9 covers rounding).
+                if metric == RepairMetric::Reference {
+                    let cap = around[v]
+                        .iter()
+                        .filter_map(|&qi| {
+                            let q = quads.quads[qi as usize];
+                            let k = q.iter().position(|&w| w as usize == v)?;
+                            let pts = q.map(|i| quads.positions[i as usize]);
+                            corner_jacobian_against(&pts, (k + 2) % 4, reference[qi as usize])
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    if smallest(&best_q) + 1e-3 >= cap + 1e-9 {
+                        settled[v] = true;
+                        continue;
+                    }
                 }
                 let Some(here) = bvh.closest(p) else {
                     return moved_count;
