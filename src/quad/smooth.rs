@@ -427,24 +427,30 @@ impl Repair {
                 if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                     continue;
                 }
-                // Under the reference metric, the corner of each quad opposite `v` does not
-                // move with `v`: its Jacobian bounds what any move can reach. When the best
-                // so far cannot be beaten by more than 1e-3 below that bound, the search
-                // would fail: skip it (the same outcome; 1e-9 covers rounding).
-                if metric == RepairMetric::Reference {
-                    let cap = around[v]
-                        .iter()
-                        .filter_map(|&qi| {
-                            let q = quads.quads[qi as usize];
-                            let k = q.iter().position(|&w| w as usize == v)?;
-                            let pts = q.map(|i| quads.positions[i as usize]);
-                            corner_jacobian_against(&pts, (k + 2) % 4, reference[qi as usize])
-                        })
-                        .fold(f64::INFINITY, f64::min);
-                    if smallest(&best_q) + 1e-3 >= cap + 1e-9 {
-                        settled[v] = true;
-                        continue;
-                    }
+                // What any move of `v` can reach is capped by what does not move with it.
+                // Under the reference metric: the Jacobian of the corner of each quad opposite
+                // `v`. Under the own-normal metric: 0 for a quad with no reference normal (a
+                // quad of a chart far from every poor one, whose agreement term is 0 wherever
+                // `v` goes). When the best so far cannot be beaten by more than 1e-3 below the
+                // cap, the search would fail: skip it (the same outcome; 1e-9 covers rounding).
+                let cap = around[v]
+                    .iter()
+                    .filter_map(|&qi| {
+                        let r = reference[qi as usize];
+                        match metric {
+                            RepairMetric::Reference => {
+                                let q = quads.quads[qi as usize];
+                                let k = q.iter().position(|&w| w as usize == v)?;
+                                let pts = q.map(|i| quads.positions[i as usize]);
+                                corner_jacobian_against(&pts, (k + 2) % 4, r)
+                            }
+                            RepairMetric::OwnNormal => (r == [0.0; 3]).then_some(0.0),
+                        }
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if smallest(&best_q) + 1e-3 >= cap + 1e-9 {
+                    settled[v] = true;
+                    continue;
                 }
                 let Some(here) = bvh.closest(p) else {
                     return moved_count;
