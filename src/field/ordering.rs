@@ -90,6 +90,8 @@ pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Opt
     let mut next_id = 1u32;
     let mut order = Vec::with_capacity(n);
     let mut queue = Vec::new();
+    // Scratch for `min_vertex_cover`: local index of a cut vertex (u32::MAX elsewhere).
+    let mut slot = vec![u32::MAX; n];
     let mut stack = vec![Job::Part((0..n).collect())];
     while let Some(job) = stack.pop() {
         let mut verts = match job {
@@ -175,11 +177,7 @@ pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Opt
                 .copied()
                 .filter(|&v| touches(v, low_id))
                 .collect();
-            let (sep_side, sep) = if upper_cut.len() < lower_cut.len() {
-                (1, upper_cut)
-            } else {
-                (0, lower_cut)
-            };
+            let sep = min_vertex_cover(adj, &lower_cut, &upper_cut, &part, up_id, &mut slot);
             if best.as_ref().is_some_and(|b| b.2.len() <= sep.len()) {
                 for &v in &verts {
                     part[v] = id;
@@ -192,17 +190,8 @@ pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Opt
                 part[v] = sep_id;
             }
             let keep = |v: &usize| part[*v] != sep_id;
-            let (a, b): (Vec<usize>, Vec<usize>) = if sep_side == 0 {
-                (
-                    verts[..mid].iter().copied().filter(keep).collect(),
-                    verts[mid..].to_vec(),
-                )
-            } else {
-                (
-                    verts[..mid].to_vec(),
-                    verts[mid..].iter().copied().filter(keep).collect(),
-                )
-            };
+            let a: Vec<usize> = verts[..mid].iter().copied().filter(keep).collect();
+            let b: Vec<usize> = verts[mid..].iter().copied().filter(keep).collect();
             for &v in &verts {
                 part[v] = id;
             }
@@ -233,6 +222,120 @@ pub fn coordinate_nested_dissection(pos: &[[f64; 3]], adj: Adjacency<'_>) -> Opt
         stack.push(Job::Part(below));
     }
     Some(order)
+}
+
+/// A minimum vertex cover of the cut edges between `lower` and `upper` (the vertices of each
+/// half with a neighbour in the other; the upper half's vertices have `part == up_id`):
+/// König's theorem on a maximum matching (augmenting paths), so the separator is never
+/// larger than either side of the cut and often much smaller. `slot` is `u32::MAX` on entry
+/// and exit.
+fn min_vertex_cover(
+    adj: Adjacency<'_>,
+    lower: &[usize],
+    upper: &[usize],
+    part: &[u32],
+    up_id: u32,
+    slot: &mut [u32],
+) -> Vec<usize> {
+    const NONE: u32 = u32::MAX;
+    for (j, &w) in upper.iter().enumerate() {
+        slot[w] = j as u32;
+    }
+    // Cut edges from every lower vertex, as upper local indices.
+    let mut start = Vec::with_capacity(lower.len() + 1);
+    let mut to: Vec<u32> = Vec::new();
+    start.push(0);
+    for &v in lower {
+        for &u in &adj.row_idx[adj.col_ptr[v]..adj.col_ptr[v + 1]] {
+            if part[u] == up_id && slot[u] != NONE {
+                to.push(slot[u]);
+            }
+        }
+        start.push(to.len());
+    }
+    for &w in upper {
+        slot[w] = NONE;
+    }
+    let (nl, nu) = (lower.len(), upper.len());
+    let mut match_l = vec![NONE; nl];
+    let mut match_u = vec![NONE; nu];
+    // Greedy start, then one augmenting-path search per unmatched lower vertex.
+    for l in 0..nl {
+        if let Some(&u) = to[start[l]..start[l + 1]]
+            .iter()
+            .find(|&&u| match_u[u as usize] == NONE)
+        {
+            match_l[l] = u;
+            match_u[u as usize] = l as u32;
+        }
+    }
+    let mut seen = vec![0u32; nu];
+    let mut from = vec![NONE; nu];
+    let mut stamp = 0u32;
+    let mut dfs: Vec<(u32, usize)> = Vec::new();
+    for l0 in 0..nl {
+        if match_l[l0] != NONE {
+            continue;
+        }
+        stamp += 1;
+        dfs.clear();
+        dfs.push((l0 as u32, start[l0]));
+        let mut found = None;
+        while let Some(top) = dfs.last_mut() {
+            let l = top.0 as usize;
+            if top.1 == start[l + 1] {
+                dfs.pop();
+                continue;
+            }
+            let u = to[top.1] as usize;
+            top.1 += 1;
+            if seen[u] == stamp {
+                continue;
+            }
+            seen[u] = stamp;
+            from[u] = l as u32;
+            match match_u[u] {
+                NONE => {
+                    found = Some(u);
+                    break;
+                }
+                m => dfs.push((m, start[m as usize])),
+            }
+        }
+        // Flip the path's edges.
+        let mut cur = found;
+        while let Some(u) = cur {
+            let l = from[u] as usize;
+            let prev = match_l[l];
+            match_l[l] = u as u32;
+            match_u[u] = l as u32;
+            cur = (l != l0).then_some(prev as usize);
+        }
+    }
+    // König: Z = what alternating paths reach from unmatched lower vertices; the cover is
+    // the lower vertices outside Z and the upper ones inside.
+    let mut in_z_l = vec![false; nl];
+    let mut in_z_u = vec![false; nu];
+    let mut queue: Vec<usize> = (0..nl).filter(|&l| match_l[l] == NONE).collect();
+    for &l in &queue {
+        in_z_l[l] = true;
+    }
+    while let Some(l) = queue.pop() {
+        for &u in &to[start[l]..start[l + 1]] {
+            let u = u as usize;
+            if !in_z_u[u] {
+                in_z_u[u] = true;
+                let m = match_u[u];
+                if m != NONE && !in_z_l[m as usize] {
+                    in_z_l[m as usize] = true;
+                    queue.push(m as usize);
+                }
+            }
+        }
+    }
+    let mut cover: Vec<usize> = (0..nl).filter(|&l| !in_z_l[l]).map(|l| lower[l]).collect();
+    cover.extend((0..nu).filter(|&u| in_z_u[u]).map(|u| upper[u]));
+    cover
 }
 
 #[cfg(test)]
