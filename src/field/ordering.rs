@@ -7,13 +7,15 @@
 //! the separator tree. Planes come from the vertex positions (recursive coordinate
 //! bisection at the median), `O(n log n)` with no graph partitioner. Every axis along which
 //! the part's bounding box is at least half its longest side is tried, and the smallest
-//! separator kept: the vertices on one side of the cut edges (the smaller side).
+//! separator kept: a minimum vertex cover of the cut edges (König's theorem on a maximum
+//! matching; before, one side of the cut: at 776K vertices the factor had 62.9M nonzeros,
+//! now 61.5M).
 //! Parts of at most [`LEAF_SIZE`] vertices are numbered in breadth-first order.
 //!
 //! Measured on horse.ply midpoint-subdivided (quiet machine): at 3.1M vertices the factor
 //! has 280M nonzeros against approximate minimum degree's 322M and the harmonic field takes
 //! 23.9 s instead of 28.5 s (ordering 3.9 s + symbolic analysis 1.3 s, against 4.7 s for
-//! AMD's); at 776K both factors are as sparse and the field is 4% faster; at 48K AMD's factor
+//! AMD's, one-sided separators); at 776K both factors are as sparse (AMD 61.9M) and the field is 4% faster; at 48K AMD's factor
 //! is 30% sparser, so below [`COORDINATE_ORDERING_MIN`] AMD is used.
 
 /// Free unknowns from which [`crate::field::solver::DirichletSolver::with_positions`] uses
