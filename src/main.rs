@@ -791,16 +791,17 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let load_s = t0.elapsed().as_secs_f64();
     let progress = Progress::new(job.progress && input.mesh.face_count() >= LARGE_FACES);
     progress.stage("field, critical points and Reeb graph");
+    let topo = pipeline::topology_of(&input, &job.cfg)?;
+    progress.stage("charts (contours, rhombi, flow paths, T-junction removal)");
     // The input's closest-point hierarchy (for the Hausdorff distance at the end) depends on
-    // the input only: built on the other core while the (sequential) field is solved.
+    // the input only: built on the other core while the (mostly sequential) chart stages run
+    // (the field stage already keeps both cores busy).
     let input_tris = input.mesh.face_indices();
-    let (topo, input_bvh) = rayon::join(
-        || pipeline::topology_of(&input, &job.cfg),
+    let (layout, input_bvh) = rayon::join(
+        || topchart::chart::build_layout(&input.mesh, &topo, &job.lopts),
         || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),
     );
-    let topo = topo?;
-    progress.stage("charts (contours, rhombi, flow paths, T-junction removal)");
-    let layout = topchart::chart::build_layout(&input.mesh, &topo, &job.lopts)?;
+    let layout = layout?;
     progress.stage("quad mesh");
     let quad = topchart::quad::quadrangulate(&layout, &job.qopts)?;
     progress.stage("quality and Hausdorff distance");

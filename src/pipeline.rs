@@ -260,8 +260,12 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     }
     let field_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let critical_points = critical::critical_points(mesh, &function);
-    let reeb = ReebGraph::compute(mesh, &function)?;
+    // Independent: side by side.
+    let (critical_points, reeb) = rayon::join(
+        || critical::critical_points(mesh, &function),
+        || ReebGraph::compute(mesh, &function),
+    );
+    let reeb = reeb?;
     let reeb_seconds = t1.elapsed().as_secs_f64();
     Ok(Topology {
         field,

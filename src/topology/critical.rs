@@ -73,8 +73,9 @@ pub fn classify(mesh: &TriMesh, f: &SimpleFunction, v: VertexId) -> (CriticalKin
 
 /// All critical points, in ascending order of the function.
 pub fn critical_points(mesh: &TriMesh, f: &SimpleFunction) -> Vec<CriticalPoint> {
+    use rayon::prelude::*;
     f.order
-        .iter()
+        .par_iter()
         .filter_map(|&v| {
             let (kind, m) = classify(mesh, f, v);
             (kind != CriticalKind::Regular).then_some(CriticalPoint {
