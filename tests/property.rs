@@ -570,11 +570,15 @@ fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
 // at every retried size. Seed 5372: both separatrices of a saddle end so close on its contour
 // that the four rhombus corners snap onto fewer vertices at every size. Seed 5118: a height
 // field on a genus-1 mesh with two arms; 12.5% of the quads are oriented against the input
-// (the suite asserts 90%). Run them with `--ignored`.
+// (the suite asserts 90%). Hunt TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6):
+// 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
+// the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
+// two contours and the layout reports a degenerate field. Run them with `--ignored`.
 known_failure! {
     seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
+    seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
 }
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a

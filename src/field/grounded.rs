@@ -16,6 +16,10 @@
 
 use super::solver::{Cholesky, SolverError, SymmetricMatrix};
 
+/// Largest free-row residual `|L x|` accepted, relative to `‖L‖∞ ‖x‖∞` (elimination with one
+/// refinement step reaches about 1e-16 on the shared meshes).
+pub const RESIDUAL_TOLERANCE: f64 = 1e-12;
+
 /// `L_g = L + w e_g e_gᵀ`, factored. Made by [`GroundedSolver::new_unchecked`]; see the
 /// module documentation.
 #[derive(Debug)]
@@ -163,6 +167,22 @@ impl GroundedSolver {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(SolverError::NonFinite { row: i, col: 0 });
         }
+        // A badly conditioned capacitance system (constraints nearly dependent) leaves a
+        // residual that one refinement step does not remove: say so (the caller then
+        // eliminates the constraints instead).
+        let r = l.mul_vec(&x)?;
+        let scale = l.norm_inf() * x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = r
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| !seen[i])
+            .fold(0.0f64, |m, (_, v)| m.max(v.abs()));
+        if !(worst <= RESIDUAL_TOLERANCE * scale) {
+            return Err(SolverError::SolveNotConverged {
+                iterations: 1,
+                residual: worst / scale.max(f64::MIN_POSITIVE),
+            });
+        }
         Ok(x)
     }
 }
@@ -261,6 +281,8 @@ mod tests {
                 (vec![3usize, 97], vec![1.0, 0.0]),
                 (vec![0, 41, 300, 512], vec![1.0, 0.0, 0.0, 0.5]),
                 (vec![n - 1, 7, 8], vec![0.0, 1.0, 0.25]),
+                // Neighbours with different values (nearly dependent columns of G).
+                (vec![0, 1, 2, 3, 4], vec![1.0, 0.0, 1.0, 0.0, 0.5]),
             ] {
                 let x = gs.dirichlet(&l, &cons, &vals).expect("grounded");
                 let ds = DirichletSolver::new(&l, &cons).expect("dirichlet");
