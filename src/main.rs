@@ -804,19 +804,7 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     let layout = layout?;
     progress.stage("quad mesh");
     let quad = topchart::quad::quadrangulate(&layout, &job.qopts)?;
-    progress.stage("quality and Hausdorff distance");
-    let t_q = std::time::Instant::now();
-    let quality = topchart::quad::quad_quality(&quad.mesh);
-    let quad_tris = pipeline::quad_triangles(&quad.mesh.quads);
-    let quad_bvh = topchart::mesh::bvh::Bvh::new(&quad.mesh.positions, &quad_tris);
-    let hd = pipeline::hausdorff_prebuilt(
-        (&quad.mesh.positions, &quad_tris),
-        &quad_bvh,
-        (input.mesh.positions(), &input_tris),
-        &input_bvh,
-    );
-    let quality_s = t_q.elapsed().as_secs_f64();
-    progress.stage("writing files");
+    progress.stage("quality, Hausdorff distance and files");
     let mut files: Vec<String> = ["quads.obj", "quads.ply", "charts.ply", "layout.json"]
         .map(String::from)
         .to_vec();
@@ -825,9 +813,6 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     } else {
         vec![]
     };
-    let mut expected: Vec<&str> = files.iter().map(String::as_str).collect();
-    expected.extend(pictures.iter().map(String::as_str));
-    pipeline::prepare_output_dir(job.out, &expected, job.force)?;
     let params = pipeline::LayoutParameters::new(
         topo.field.name.clone(),
         job.laplacian.clone(),
@@ -836,18 +821,40 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
             .persistence
             .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
     );
-    let t_write = std::time::Instant::now();
-    pipeline::write_quad_outputs(job.out, &quad, &layout)?;
-    pipeline::write_layout_outputs_with(
-        job.out,
-        &input.mesh,
-        &topo,
-        &layout,
-        &params,
-        Some(&quad),
-        t0.elapsed().as_secs_f64(),
-    )?;
-    let write_s = t_write.elapsed().as_secs_f64();
+    // The quality measures and the files are independent: side by side.
+    let ((quality, hd, quality_s), written) = rayon::join(
+        || {
+            let t_q = std::time::Instant::now();
+            let quality = topchart::quad::quad_quality(&quad.mesh);
+            let quad_tris = pipeline::quad_triangles(&quad.mesh.quads);
+            let quad_bvh = topchart::mesh::bvh::Bvh::new(&quad.mesh.positions, &quad_tris);
+            let hd = pipeline::hausdorff_prebuilt(
+                (&quad.mesh.positions, &quad_tris),
+                &quad_bvh,
+                (input.mesh.positions(), &input_tris),
+                &input_bvh,
+            );
+            (quality, hd, t_q.elapsed().as_secs_f64())
+        },
+        || -> Result<f64, Error> {
+            let mut expected: Vec<&str> = files.iter().map(String::as_str).collect();
+            expected.extend(pictures.iter().map(String::as_str));
+            pipeline::prepare_output_dir(job.out, &expected, job.force)?;
+            let t_write = std::time::Instant::now();
+            pipeline::write_quad_outputs(job.out, &quad, &layout)?;
+            pipeline::write_layout_outputs_with(
+                job.out,
+                &input.mesh,
+                &topo,
+                &layout,
+                &params,
+                Some(&quad),
+                t0.elapsed().as_secs_f64(),
+            )?;
+            Ok(t_write.elapsed().as_secs_f64())
+        },
+    );
+    let write_s = written?;
     let mut render_s = 0.0;
     if let Some(size) = job.render {
         progress.stage("pictures");

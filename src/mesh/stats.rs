@@ -51,9 +51,68 @@ pub struct MeshStats {
 
 /// Computes [`MeshStats`] of a soup (also returns the analysis for reuse).
 pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
-    let an = analyze(soup);
+    // The connectivity analysis and the geometric statistics are independent: side by side.
+    let (an, geo) = rayon::join(|| analyze(soup), || geometry(soup));
+    let Geometry {
+        lo,
+        hi,
+        emin,
+        emax,
+        esum,
+        ecount,
+        min_angle,
+        area,
+    } = geo;
+    let valid = an.is_valid();
     let n = soup.positions.len();
-    let mut used_pts = Vec::with_capacity(an.referenced_vertices);
+    let chi = an.euler_characteristic();
+    let stats = MeshStats {
+        file_vertices: n,
+        vertices: an.referenced_vertices,
+        faces: soup.triangles.len(),
+        edges: an.edges,
+        euler_characteristic: chi,
+        genus: valid.then_some((2 - chi) / 2),
+        components: an.components,
+        boundary_loops: an.boundary_loops,
+        bbox_min: lo,
+        bbox_max: hi,
+        bbox_diagonal: norm(sub(hi, lo)),
+        edge_min: if ecount > 0 { emin } else { 0.0 },
+        edge_mean: if ecount > 0 {
+            esum / ecount as f64
+        } else {
+            0.0
+        },
+        edge_max: emax,
+        min_angle_deg: if min_angle.is_finite() {
+            min_angle
+        } else {
+            0.0
+        },
+        area,
+        unreferenced_vertices: an.unreferenced_vertices,
+        valid,
+        defects: an.defects.iter().map(|d| d.to_string()).collect(),
+    };
+    (stats, an)
+}
+
+/// Geometric statistics of a soup's faces (those with indices in range).
+struct Geometry {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    emin: f64,
+    emax: f64,
+    esum: f64,
+    ecount: usize,
+    min_angle: f64,
+    area: f64,
+}
+
+fn geometry(soup: &TriangleSoup) -> Geometry {
+    let n = soup.positions.len();
+    let mut used_pts = Vec::new();
     let mut seen = vec![false; n];
     let (mut emin, mut emax, mut esum, mut ecount) = (f64::INFINITY, 0.0f64, 0.0, 0usize);
     let mut min_angle = f64::INFINITY;
@@ -100,36 +159,14 @@ pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
     } else {
         bounding_box(&finite)
     };
-    let valid = an.is_valid();
-    let chi = an.euler_characteristic();
-    let stats = MeshStats {
-        file_vertices: n,
-        vertices: an.referenced_vertices,
-        faces: soup.triangles.len(),
-        edges: an.edges,
-        euler_characteristic: chi,
-        genus: valid.then_some((2 - chi) / 2),
-        components: an.components,
-        boundary_loops: an.boundary_loops,
-        bbox_min: lo,
-        bbox_max: hi,
-        bbox_diagonal: norm(sub(hi, lo)),
-        edge_min: if ecount > 0 { emin } else { 0.0 },
-        edge_mean: if ecount > 0 {
-            esum / ecount as f64
-        } else {
-            0.0
-        },
-        edge_max: emax,
-        min_angle_deg: if min_angle.is_finite() {
-            min_angle
-        } else {
-            0.0
-        },
+    Geometry {
+        lo,
+        hi,
+        emin,
+        emax,
+        esum,
+        ecount,
+        min_angle,
         area,
-        unreferenced_vertices: an.unreferenced_vertices,
-        valid,
-        defects: an.defects.iter().map(|d| d.to_string()).collect(),
-    };
-    (stats, an)
+    }
 }
