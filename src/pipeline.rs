@@ -242,7 +242,22 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
     // ordering (which do not depend on where the extrema go) on the other.
     let (opts, prep) = rayon::join(
-        || resolve_extrema(mesh, &cfg.field),
+        || {
+            let mut o = resolve_extrema(mesh, &cfg.field);
+            // The diameter rule (no tips, or `--extrema diameter`) here too, as
+            // `compute_field` would apply it, so that its graph searches also run beside
+            // the preparation.
+            if o.kind.uses_extrema()
+                && o.maxima.is_empty()
+                && o.minima.is_empty()
+                && o.values.is_empty()
+            {
+                let (a, b) = crate::field::geodesic::diameter_endpoints(mesh);
+                o.maxima = vec![Anchor::Vertex(b.idx())];
+                o.minima = vec![Anchor::Vertex(a.idx())];
+            }
+            o
+        },
         || prepare_field(mesh, &cfg.field),
     );
     // A failed preparation is redone (and its error reported) after the constraints'.
