@@ -210,9 +210,7 @@ pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
         prominence,
     } = opts.extrema
         && opts.kind.uses_extrema()
-        && opts.maxima.is_empty()
-        && opts.minima.is_empty()
-        && opts.values.is_empty()
+        && opts.needs_default_extrema()
     {
         let tips = crate::topology::tips::protrusion_tips(
             mesh,
@@ -242,22 +240,9 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
     // ordering (which do not depend on where the extrema go) on the other.
     let (opts, prep) = rayon::join(
-        || {
-            let mut o = resolve_extrema(mesh, &cfg.field);
-            // The diameter rule (no tips, or `--extrema diameter`) here too, as
-            // `compute_field` would apply it, so that its graph searches also run beside
-            // the preparation.
-            if o.kind.uses_extrema()
-                && o.maxima.is_empty()
-                && o.minima.is_empty()
-                && o.values.is_empty()
-            {
-                let (a, b) = crate::field::geodesic::diameter_endpoints(mesh);
-                o.maxima = vec![Anchor::Vertex(b.idx())];
-                o.minima = vec![Anchor::Vertex(a.idx())];
-            }
-            o
-        },
+        // The diameter rule too (no tips, or `--extrema diameter`), so that its graph
+        // searches also run beside the preparation.
+        || resolve_extrema(mesh, &cfg.field).with_diameter_extrema(mesh),
         || prepare_field(mesh, &cfg.field),
     );
     // A failed preparation is redone (and its error reported) after the constraints'.

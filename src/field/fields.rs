@@ -98,6 +98,26 @@ pub struct FieldOptions {
     pub extrema: ExtremaRule,
 }
 
+impl FieldOptions {
+    /// Whether no maximum, minimum or value is given (the extrema are then chosen by a rule).
+    pub fn needs_default_extrema(&self) -> bool {
+        self.maxima.is_empty() && self.minima.is_empty() && self.values.is_empty()
+    }
+
+    /// These options with the diameter rule made explicit: when a harmonic or bi-harmonic
+    /// field has no extrema given, the maximum and minimum [`compute_field`] would put at the
+    /// two ends of the diameter (the same field), else the options unchanged.
+    pub fn with_diameter_extrema(&self, mesh: &TriMesh) -> Self {
+        let mut o = self.clone();
+        if o.kind.uses_extrema() && o.needs_default_extrema() {
+            let (a, b) = diameter_endpoints(mesh);
+            o.maxima = vec![Anchor::Vertex(b.idx())];
+            o.minima = vec![Anchor::Vertex(a.idx())];
+        }
+        o
+    }
+}
+
 /// How the extrema of harmonic and bi-harmonic fields are chosen when none are given.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ExtremaRule {
@@ -237,7 +257,7 @@ pub fn constraints(mesh: &TriMesh, opts: &FieldOptions) -> Result<Constraints, F
         .iter()
         .map(|&a| resolve(mesh, a))
         .collect::<Result<_, _>>()?;
-    if maxima.is_empty() && minima.is_empty() && opts.values.is_empty() {
+    if opts.needs_default_extrema() {
         let (a, b) = diameter_endpoints(mesh);
         minima.push(a);
         maxima.push(b);

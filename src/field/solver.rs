@@ -742,7 +742,7 @@ impl Cholesky {
         perm: Option<&[usize]>,
     ) -> Result<Self, SolverError> {
         let precision = Self::auto_precision(&a);
-        Self::factor_checked(Cow::Owned(a), precision, perm, Reuse::No, false)
+        Self::factor_reusing(Cow::Owned(a), precision, perm, Reuse::No, false)
     }
 
     /// The factorization; a borrowed matrix is copied only when a mixed-precision factor
@@ -752,14 +752,14 @@ impl Cholesky {
         precision: Precision,
         perm: Option<&[usize]>,
     ) -> Result<Self, SolverError> {
-        Self::factor_reusing(a, precision, perm, Reuse::No)
+        Self::factor_reusing(a, precision, perm, Reuse::No, true)
     }
 
     /// [`Cholesky::factor_owned`], keeping the matrix's pattern so that
     /// [`Cholesky::refactor_owned`] can reuse the symbolic analysis.
     pub fn factor_reusable(a: SymmetricMatrix) -> Result<Self, SolverError> {
         let precision = Self::auto_precision(&a);
-        Self::factor_reusing(Cow::Owned(a), precision, None, Reuse::Keep)
+        Self::factor_reusing(Cow::Owned(a), precision, None, Reuse::Keep, true)
     }
 
     /// [`Cholesky::factor_reusable`] of `a`, reusing this factor's symbolic analysis
@@ -780,22 +780,12 @@ impl Cholesky {
             }
             _ => Reuse::Keep,
         };
-        Self::factor_reusing(Cow::Owned(a), precision, None, reuse)
+        Self::factor_reusing(Cow::Owned(a), precision, None, reuse, true)
     }
 
     /// The factorization, with the symbolic analysis `reuse` (of `a`'s pattern) when given.
+    /// With the condition check ([`Cholesky::check_condition`]) when `check` is set.
     fn factor_reusing(
-        a: Cow<'_, SymmetricMatrix>,
-        precision: Precision,
-        perm: Option<&[usize]>,
-        reuse: Reuse,
-    ) -> Result<Self, SolverError> {
-        Self::factor_checked(a, precision, perm, reuse, true)
-    }
-
-    /// [`Cholesky::factor_reusing`], with the condition check ([`Cholesky::check_condition`])
-    /// when `check` is set.
-    fn factor_checked(
         a: Cow<'_, SymmetricMatrix>,
         precision: Precision,
         perm: Option<&[usize]>,
@@ -1179,7 +1169,7 @@ impl DirichletSolver {
                     .collect()
             });
             let precision = Cholesky::auto_precision(&sub);
-            Cholesky::factor_checked(
+            Cholesky::factor_reusing(
                 Cow::Owned(sub),
                 precision,
                 perm.as_deref(),

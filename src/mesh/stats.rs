@@ -53,16 +53,6 @@ pub struct MeshStats {
 pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
     // The connectivity analysis and the geometric statistics are independent: side by side.
     let (an, geo) = rayon::join(|| analyze(soup), || geometry(soup));
-    let Geometry {
-        lo,
-        hi,
-        emin,
-        emax,
-        esum,
-        ecount,
-        min_angle,
-        area,
-    } = geo;
     let valid = an.is_valid();
     let n = soup.positions.len();
     let chi = an.euler_characteristic();
@@ -75,22 +65,14 @@ pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
         genus: valid.then_some((2 - chi) / 2),
         components: an.components,
         boundary_loops: an.boundary_loops,
-        bbox_min: lo,
-        bbox_max: hi,
-        bbox_diagonal: norm(sub(hi, lo)),
-        edge_min: if ecount > 0 { emin } else { 0.0 },
-        edge_mean: if ecount > 0 {
-            esum / ecount as f64
-        } else {
-            0.0
-        },
-        edge_max: emax,
-        min_angle_deg: if min_angle.is_finite() {
-            min_angle
-        } else {
-            0.0
-        },
-        area,
+        bbox_min: geo.bbox_min,
+        bbox_max: geo.bbox_max,
+        bbox_diagonal: norm(sub(geo.bbox_max, geo.bbox_min)),
+        edge_min: geo.edge_min,
+        edge_mean: geo.edge_mean,
+        edge_max: geo.edge_max,
+        min_angle_deg: geo.min_angle_deg,
+        area: geo.area,
         unreferenced_vertices: an.unreferenced_vertices,
         valid,
         defects: an.defects.iter().map(|d| d.to_string()).collect(),
@@ -98,15 +80,14 @@ pub fn soup_stats(soup: &TriangleSoup) -> (MeshStats, SoupAnalysis) {
     (stats, an)
 }
 
-/// Geometric statistics of a soup's faces (those with indices in range).
+/// Geometric statistics of a soup's faces (those with indices in range), as in [`MeshStats`].
 struct Geometry {
-    lo: [f64; 3],
-    hi: [f64; 3],
-    emin: f64,
-    emax: f64,
-    esum: f64,
-    ecount: usize,
-    min_angle: f64,
+    bbox_min: [f64; 3],
+    bbox_max: [f64; 3],
+    edge_min: f64,
+    edge_mean: f64,
+    edge_max: f64,
+    min_angle_deg: f64,
     area: f64,
 }
 
@@ -160,13 +141,20 @@ fn geometry(soup: &TriangleSoup) -> Geometry {
         bounding_box(&finite)
     };
     Geometry {
-        lo,
-        hi,
-        emin,
-        emax,
-        esum,
-        ecount,
-        min_angle,
+        bbox_min: lo,
+        bbox_max: hi,
+        edge_min: if ecount > 0 { emin } else { 0.0 },
+        edge_mean: if ecount > 0 {
+            esum / ecount as f64
+        } else {
+            0.0
+        },
+        edge_max: emax,
+        min_angle_deg: if min_angle.is_finite() {
+            min_angle
+        } else {
+            0.0
+        },
         area,
     }
 }
