@@ -219,13 +219,14 @@ fn bent_cactus_gives_equivalent_layouts() {
 #[test]
 fn bent_horse_gives_equivalent_layouts() {
     // horse.ply is long along y; its body bends sideways (towards x), legs stay vertical.
-    // 21 of 28 pairs are equivalent (12 before caps with corners on one side were always
-    // split by spokes: `RING_MAX_GAP`); every other pair involves one pose whose two lowest
-    // saddles lie within 1% of each other.
+    // All 28 pairs are equivalent (21 while the half of a cap's ring points that gets the
+    // chords from the extremum was counted from the contour's first vertex, which the
+    // decimated members number differently: regression
+    // `cap_chords_follow_the_corners_labels_not_the_contours_first_vertex`).
     check_family(
         "horse.ply",
         bent_family("horse.ply", 1, 0, 0.25, 0.75),
-        Expect::ExplainedByNearTies,
+        Expect::AllEquivalent,
     );
 }
 

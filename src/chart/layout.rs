@@ -792,6 +792,18 @@ fn build_unfolded(
     // ---- Rhombus charts ----
     // Rhombus corners and the direction to continue each away from its saddle.
     let mut continuations: Vec<(VertexId, Direction, usize)> = Vec::new();
+    // The rank of each continuation's saddle among the saddles (by value): with the kind of
+    // corner, a label of the path that does not depend on the triangulation (see
+    // [`canonical_parity`]).
+    let mut origin: Vec<usize> = Vec::new();
+    let saddle_rank: HashMap<usize, usize> = {
+        let mut s: Vec<usize> = (0..reeb.nodes.len())
+            .filter(|&i| reeb.nodes[i].kind == CriticalKind::Saddle)
+            .collect();
+        let f = b.f();
+        s.sort_by(|&x, &y| f[reeb.nodes[x].vertex.idx()].total_cmp(&f[reeb.nodes[y].vertex.idx()]));
+        s.into_iter().enumerate().map(|(r, n)| (n, r)).collect()
+    };
     for (ni, node) in reeb.nodes.iter().enumerate() {
         if node.kind != CriticalKind::Saddle {
             continue;
@@ -967,11 +979,14 @@ fn build_unfolded(
             (None, None, Some(e)) => return Err(e),
             (None, None, None) => return Err(fail(format!("rhombus of saddle {s}: no size"))),
         };
+        let rank = saddle_rank.get(&ni).copied().unwrap_or(usize::MAX);
         for &x in &corners {
             continuations.push((x, to_single, 0));
+            origin.push(rank);
         }
         for &q in &ends {
             continuations.push((q, into, 1));
+            origin.push(rank);
         }
     }
     let chart_seconds = t0.elapsed().as_secs_f64();
@@ -993,12 +1008,16 @@ fn build_unfolded(
     // ones block is moved to the front and all are traced again from the state before them.
     let before = b.clone();
     let mut order: Vec<usize> = (0..continuations.len()).collect();
+    // The label of every cap point a continuation put there.
+    let mut point_key: HashMap<VertexId, String> = HashMap::new();
     for attempt in 0.. {
         let mut failed = None;
         for (pos, &k) in order.iter().enumerate() {
             let (x, dir, tag) = continuations[k];
+            let key = format!("{}{}", if tag == 0 { 'c' } else { 'e' }, origin[k]);
             // A corner already on a cap contour needs no continuation.
             if record_end(&b, x, &mut cap_points) {
+                point_key.insert(x, key);
                 continue;
             }
             let stops = b.contour_stops(&all_cap_contours);
@@ -1040,6 +1059,7 @@ fn build_unfolded(
                     "flow path from rhombus corner {x} ended at vertex {end}, not on a cap"
                 )));
             }
+            point_key.insert(end, key);
         }
         let Some((pos, e)) = failed else { break };
         if pos == 0 || attempt >= MAX_REORDERS {
@@ -1049,6 +1069,7 @@ fn build_unfolded(
         order.insert(0, k);
         b = before.clone();
         cap_points.clear();
+        point_key.clear();
     }
 
     // Caps with 0 or 2 points get 4; odd caps are paired by extra paths.
@@ -1182,6 +1203,7 @@ fn build_unfolded(
                       count: usize,
                       prefer: &dyn Fn(usize) -> bool,
                       cap_points: &mut BTreeMap<usize, Vec<VertexId>>,
+                      extras: &mut Vec<(usize, VertexId, VertexId)>,
                       dense: bool|
      -> Result<(), LayoutError> {
         for _ in 0..count {
@@ -1223,6 +1245,7 @@ fn build_unfolded(
             };
             cap_points.entry(node).or_default().push(x);
             cap_points.entry(n2).or_default().push(end);
+            extras.push((node, x, end));
         }
         Ok(())
     };
@@ -1231,14 +1254,32 @@ fn build_unfolded(
     // With `subdivide` (asked for, or odd caps that cannot be paired) there is no pairing: the
     // layout is refined by Catmull–Clark subdivision, which needs caps of 3 or more sides.
     let mut subdivide = opts.odd_caps == OddCaps::Subdivide;
+    // Extra paths: (the cap they start from, start, end).
+    let mut extras: Vec<(usize, VertexId, VertexId)> = Vec::new();
     for _round in 0..4 {
         for &node in &cap_nodes {
             let k = cap_points.get(&node).map_or(0, |p| p.len());
             if k == 0 {
                 // Four evenly spread: add one, then three in the largest gaps.
-                add_points(&mut b, node, 4, &|_| true, &mut cap_points, false)?;
+                add_points(
+                    &mut b,
+                    node,
+                    4,
+                    &|_| true,
+                    &mut cap_points,
+                    &mut extras,
+                    false,
+                )?;
             } else if k == 2 || (subdivide && k == 1) {
-                add_points(&mut b, node, 2, &|_| true, &mut cap_points, false)?;
+                add_points(
+                    &mut b,
+                    node,
+                    2,
+                    &|_| true,
+                    &mut cap_points,
+                    &mut extras,
+                    false,
+                )?;
             }
         }
         // Odd caps: route a chain of extra paths from an odd cap to another odd cap through the
@@ -1322,7 +1363,15 @@ fn build_unfolded(
             // A pairing path that cannot be embedded leaves the caps as they were, refined.
             let before = b.clone();
             let kept = cap_points.clone();
-            if let Err(e) = add_points(&mut b, start, 1, &|d| d == hop, &mut cap_points, dense) {
+            if let Err(e) = add_points(
+                &mut b,
+                start,
+                1,
+                &|d| d == hop,
+                &mut cap_points,
+                &mut extras,
+                dense,
+            ) {
                 debug_note(format_args!(
                     "pairing failed ({e}): Catmull-Clark refinement"
                 ));
@@ -1382,7 +1431,6 @@ fn build_unfolded(
     // With `pair`, a layout whose caps cannot be split (or whose charts then fail) is refined
     // instead, from the state before the cap splits; if that fails too, the first error stands.
     let before_caps = (opts.odd_caps == OddCaps::Pair).then(|| b.clone());
-    let mut cap_failure = None;
 
     // ---- Caps into quads: a ring of quads around a central patch ----
     // In one Tutte embedding of the cap in the unit disk, centred on the extremum, every
@@ -1393,7 +1441,17 @@ fn build_unfolded(
     // ~180° chart corner on the contour) and no chart corner has a straight angle at the
     // extremum. All chords are straight segments of one map meeting only at their ends, traced
     // and embedded exactly (no snapping), so they can neither cross nor touch.
-    let mut flat_centers: HashSet<u32> = HashSet::new();
+    //
+    // Which half of the ring points (or, split by spokes, of the corners) gets the chords
+    // from the extremum decides which strips of charts entering the cap continue into which
+    // (the chains of sides that share one subdivision count). Each cap's *canonical* half
+    // follows the corners' labels in the contour's direction ([`canonical_parity`]), not
+    // where the contour happens to start; then the caps whose half matters are flipped in
+    // turn (all combinations of up to [`MAX_FLIPPED_CAPS`], else one at a time) and the
+    // layout whose chains keep their sides' lengths closest ([`chain_mismatch`]) is kept:
+    // ties (within [`MISMATCH_TIE`]) go to the fewest flips, then to the flipped caps whose
+    // labels come first, so the choice depends on the layout's structure and lengths only.
+    let mut plans: Vec<CapPlan> = Vec::with_capacity(cap_nodes.len());
     for &node in &cap_nodes {
         let c = cap_contour[&node];
         let center = reeb.nodes[node].vertex;
@@ -1404,14 +1462,176 @@ fn build_unfolded(
         pts.sort_by(|x, y| x.0.total_cmp(&y.0));
         let corners: Vec<VertexId> = pts.iter().map(|x| x.1).collect();
         let n = corners.len();
-        if std::env::var_os("TOPCHART_DEBUG").is_some() {
-            eprintln!("cap of vertex {center}: {n} corners");
-        }
         if n < 4 || n % 2 == 1 {
             return Err(fail(format!(
                 "cap of vertex {center} has {n} corners (needs an even number >= 4)"
             )));
         }
+        // A corner's label: where its path comes from (the continuation of a rhombus corner
+        // or end of the saddle of that rank; an extra path from the cap with those labels).
+        let keys: Vec<String> = corners
+            .iter()
+            .map(|v| {
+                point_key.get(v).cloned().unwrap_or_else(|| {
+                    let from = extras.iter().find(|e| e.1 == *v || e.2 == *v).map(|e| e.0);
+                    let mut sig: Vec<&str> = from
+                        .and_then(|m| cap_points.get(&m))
+                        .into_iter()
+                        .flatten()
+                        .filter_map(|w| point_key.get(w).map(String::as_str))
+                        .collect();
+                    sig.sort_unstable();
+                    format!("x[{}]", sig.join(","))
+                })
+            })
+            .collect();
+        let odd = canonical_parity(&keys).unwrap_or(false);
+        let signature = smallest_rotation(&keys).join(" ");
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            eprintln!("cap of vertex {center}: {n} corners {keys:?}, odd {odd}");
+        }
+        plans.push(CapPlan {
+            c,
+            center,
+            corners,
+            odd,
+            signature,
+        });
+    }
+    let split = |b: Builder, flips: &[bool]| split_caps(b, &plans, flips, chart_seconds, t1);
+    let canonical = vec![false; plans.len()];
+    let layout = match split(b.clone(), &canonical) {
+        Ok((first, used)) => {
+            let free: Vec<usize> = (0..plans.len()).filter(|&i| used[i]).collect();
+            let mut best = (chain_mismatch(&first), canonical, first);
+            if !free.is_empty() && best.0.is_finite() {
+                let masks: Vec<Vec<usize>> = if free.len() <= MAX_FLIPPED_CAPS {
+                    (1..1usize << free.len())
+                        .map(|m| {
+                            (0..free.len())
+                                .filter(|j| m >> j & 1 == 1)
+                                .map(|j| free[j])
+                                .collect()
+                        })
+                        .collect()
+                } else {
+                    free.iter().map(|&i| vec![i]).collect()
+                };
+                // What a choice is compared by after its mismatch: fewer flips, then the
+                // flipped caps' labels.
+                let rank = |flips: &[bool]| -> (usize, Vec<&str>) {
+                    let mut sigs: Vec<&str> = (0..plans.len())
+                        .filter(|&i| flips[i])
+                        .map(|i| plans[i].signature.as_str())
+                        .collect();
+                    sigs.sort_unstable();
+                    (sigs.len(), sigs)
+                };
+                for mask in masks {
+                    let mut flips = vec![false; plans.len()];
+                    for &i in &mask {
+                        flips[i] = true;
+                    }
+                    let Ok((cand, _)) = split(b.clone(), &flips) else {
+                        continue;
+                    };
+                    let score = chain_mismatch(&cand);
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!(
+                            "caps flipped {mask:?}: chain mismatch {score:.4} (best {:.4})",
+                            best.0
+                        );
+                    }
+                    let better = if score < best.0 * (1.0 - MISMATCH_TIE) {
+                        true
+                    } else if score <= best.0 * (1.0 + MISMATCH_TIE) {
+                        rank(&flips) < rank(&best.1)
+                    } else {
+                        false
+                    };
+                    if better {
+                        best = (score, flips, cand);
+                    }
+                }
+            }
+            let mut layout = best.2;
+            layout.t_removal_seconds = t1.elapsed().as_secs_f64();
+            Ok(layout)
+        }
+        Err(e) => Err(e),
+    };
+    match (layout, before_caps) {
+        (Err(e), Some(before)) => {
+            debug_note(format_args!("{e}: Catmull-Clark refinement"));
+            subdivided_layout(before, &extrema, chart_seconds, t1).map_err(|_| e)
+        }
+        (layout, _) => layout,
+    }
+}
+
+/// How a cap is split: its contour, extremum, corners in the contour's direction, the
+/// canonical half for chords from the extremum ([`canonical_parity`]) and its corners' labels
+/// from their smallest rotation (which orders caps when choices tie).
+struct CapPlan {
+    c: usize,
+    center: VertexId,
+    corners: Vec<VertexId>,
+    odd: bool,
+    signature: String,
+}
+
+/// The caps whose chord half is tried flipped in every combination (more: one at a time).
+const MAX_FLIPPED_CAPS: usize = 3;
+
+/// Relative difference of [`chain_mismatch`] under which two cap splits tie. The mismatch is
+/// one side's length against its chain's mean, so poses and triangulations of one layout
+/// move it by a few percent, while a split that makes a chain mix long and short sides
+/// raises it by a factor (1.5–3 on the shared meshes): only a clear gain flips a cap.
+const MISMATCH_TIE: f64 = 0.2;
+
+/// How badly the layout's chains mix side lengths: the largest `length² / mean length of its
+/// chain` over all sides (a length). One count per chain cuts a side into `count` pieces of
+/// `length / count` with `count ≈ mean / L`, so this is the longest piece in units of `L`,
+/// times `L`: the side a grid of any density samples worst. `∞` when the sides cannot be
+/// built.
+fn chain_mismatch(layout: &Layout) -> f64 {
+    let Ok(sides) = super::sides::SideLayout::new(layout) else {
+        return f64::INFINITY;
+    };
+    let mut worst = 0.0f64;
+    for ch in &sides.chains {
+        if !(ch.mean_length > 0.0) {
+            continue;
+        }
+        for &g in &ch.sides {
+            let len = sides.sides[g as usize].length;
+            worst = worst.max(len * len / ch.mean_length);
+        }
+    }
+    worst
+}
+
+/// Splits every cap of `plans` (the half of cap `i` flipped when `flips[i]`) and extracts the
+/// charts. Also says, per cap, whether its half mattered (chords from the extremum were
+/// made: a ring of 6 or more corners, or spokes).
+fn split_caps(
+    mut b: Builder,
+    plans: &[CapPlan],
+    flips: &[bool],
+    chart_seconds: f64,
+    t1: std::time::Instant,
+) -> Result<(Layout, Vec<bool>), LayoutError> {
+    let mut flat_centers: HashSet<u32> = HashSet::new();
+    let mut used = vec![false; plans.len()];
+    for (i, plan) in plans.iter().enumerate() {
+        let CapPlan {
+            c,
+            center,
+            ref corners,
+            ..
+        } = *plan;
+        let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
+        let n = corners.len();
         // The ring split; where its straight chords do not fit (a cap whose corners leave a
         // gap of half a turn as seen from the extremum, or no room for a ring point), the
         // cap is split by spokes to every other corner instead.
@@ -1423,7 +1643,7 @@ fn build_unfolded(
             // Every change a split makes adds faces or curves: an attempt that failed before
             // either left `b` as it was. After the last one the fallback restores `b` anyway.
             let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            match split_cap_ring(&mut b, center, c, &corners, rho) {
+            match split_cap_ring(&mut b, center, c, corners, rho, odd) {
                 Ok(true) => {
                     result = Ok(());
                     break;
@@ -1446,24 +1666,26 @@ fn build_unfolded(
             Ok(()) => {
                 if n == 4 {
                     flat_centers.insert(center.0);
+                } else {
+                    used[i] = true;
                 }
             }
             Err(e) => {
                 if std::env::var_os("TOPCHART_DEBUG").is_some() {
                     eprintln!("ring split fell back: {e}");
                 }
-                // Spokes to every other corner; when those to the even-numbered corners fail
-                // (e.g. one grazes a contour vertex next to its corner), to the others; when
-                // both fail, the layout is refined instead (step 5).
+                // Spokes to every other corner; when those to the chosen half fail (e.g. one
+                // grazes a contour vertex next to its corner), to the others; when both fail,
+                // the layout is refined instead (step 5).
+                used[i] = true;
                 b = snapshot.clone();
-                if let Err(e) = split_cap_spokes(&mut b, center, c, &corners, false) {
+                if let Err(e) = split_cap_spokes(&mut b, center, c, corners, odd) {
                     if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                        eprintln!("spokes to even corners failed: {e}");
+                        eprintln!("spokes to the chosen half of the corners failed: {e}");
                     }
                     b = snapshot;
-                    if split_cap_spokes(&mut b, center, c, &corners, true).is_err() {
-                        cap_failure = Some(e);
-                        break;
+                    if split_cap_spokes(&mut b, center, c, corners, !odd).is_err() {
+                        return Err(e);
                     }
                 }
             }
@@ -1472,28 +1694,19 @@ fn build_unfolded(
     let t_removal_seconds = t1.elapsed().as_secs_f64();
 
     // ---- Charts ----
-    let centers: HashSet<u32> = cap_nodes
+    let centers: HashSet<u32> = plans
         .iter()
-        .map(|&n| reeb.nodes[n].vertex.0)
+        .map(|p| p.center.0)
         .filter(|v| !flat_centers.contains(v))
         .collect();
-    let layout = match cap_failure {
-        Some(e) => Err(e),
-        None => extract_charts(
-            b.mesh,
-            &b.curves,
-            &centers,
-            chart_seconds,
-            t_removal_seconds,
-        ),
-    };
-    match (layout, before_caps) {
-        (Err(e), Some(before)) => {
-            debug_note(format_args!("{e}: Catmull-Clark refinement"));
-            subdivided_layout(before, &extrema, chart_seconds, t1).map_err(|_| e)
-        }
-        (layout, _) => layout,
-    }
+    let layout = extract_charts(
+        b.mesh,
+        &b.curves,
+        &centers,
+        chart_seconds,
+        t_removal_seconds,
+    )?;
+    Ok((layout, used))
 }
 
 /// The layout refined by Catmull–Clark subdivision ([`super::subdivide::refine`]) from the
@@ -1695,6 +1908,7 @@ fn split_cap_ring(
     c: usize,
     corners: &[VertexId],
     rho: f64,
+    odd: bool,
 ) -> Result<bool, LayoutError> {
     let n = corners.len();
     let mut faces = CapFaces::new(b, center, c);
@@ -1840,7 +2054,12 @@ fn split_cap_ring(
     if n >= 6 {
         // Chords from the extremum crowd around it: each may snap to vertices, but only
         // inside its own cone of directions, so they cannot touch.
-        let spokes: Vec<VertexId> = ring.iter().step_by(2).copied().collect();
+        let spokes: Vec<VertexId> = ring
+            .iter()
+            .skip(usize::from(odd))
+            .step_by(2)
+            .copied()
+            .collect();
         let ends: Vec<[f64; 2]> = spokes
             .iter()
             .map(|v| uv.get(&v.0).copied().unwrap_or(apex))
@@ -1872,6 +2091,41 @@ fn cap_sliver(b: &Builder, faces: &CapFaces) -> Option<FaceId> {
 /// Splits a cap by spokes from the extremum to every other corner (the paper's split), as
 /// chords of one centred map, each snapping only inside its own cone: to the even-numbered
 /// corners, or with `odd` to the others.
+/// Whether the chords from a cap's extremum go to its odd-numbered corners (or ring points):
+/// the parity of the rotations that make the corners' labels (in the order of the contour)
+/// lexicographically smallest. The labels say where each corner's path comes from, so the
+/// choice follows the layout's structure, not the contour's arbitrary first vertex, and two
+/// triangulations or poses of one shape split their caps alike. `None` when minimal
+/// rotations of both parities exist (labels repeating with an odd period): then either
+/// choice gives the same labelled structure.
+/// The rotation of `keys` that is lexicographically smallest.
+fn smallest_rotation(keys: &[String]) -> Vec<&str> {
+    let n = keys.len();
+    let rotated = |r: usize| (0..n).map(move |i| keys[(r + i) % n].as_str());
+    let best = (0..n)
+        .min_by(|&a, &b| rotated(a).cmp(rotated(b)))
+        .unwrap_or(0);
+    rotated(best).collect()
+}
+
+fn canonical_parity(keys: &[String]) -> Option<bool> {
+    let n = keys.len();
+    if n == 0 {
+        return None;
+    }
+    let rotated = |r: usize| (0..n).map(move |i| &keys[(r + i) % n]);
+    let mut best: Vec<usize> = vec![0];
+    for r in 1..n {
+        match rotated(r).cmp(rotated(best[0])) {
+            std::cmp::Ordering::Less => best = vec![r],
+            std::cmp::Ordering::Equal => best.push(r),
+            std::cmp::Ordering::Greater => {}
+        }
+    }
+    let odd = best[0] % 2 == 1;
+    best.iter().all(|&r| (r % 2 == 1) == odd).then_some(odd)
+}
+
 fn split_cap_spokes(
     b: &mut Builder,
     center: VertexId,
@@ -2196,4 +2450,44 @@ fn debug_sliver(mesh: &TriMesh, curves: &Curves, f: FaceId) {
         vs[2],
         on(vs[2])
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keys(s: &str) -> Vec<String> {
+        s.split(' ').map(String::from).collect()
+    }
+
+    /// A cap's corners listed from another first vertex (another triangulation or pose of
+    /// the shape) must get their chords at the same corners. Found by the horse pose family:
+    /// its decimated members numbered one contour differently, and the half counted from
+    /// the contour's first vertex differed.
+    #[test]
+    fn cap_chords_follow_the_corners_labels_not_the_contours_first_vertex() {
+        let k = keys("c1 c1 x1 x1 c1 c1 c0 c0 c2 c2 x2 x2 c2 c2 c0 c0");
+        let p0 = canonical_parity(&k).expect("labels without odd symmetry");
+        for r in 1..k.len() {
+            let mut rot = k.clone();
+            rot.rotate_left(r);
+            // Corner i of `k` is corner i - r of `rot`.
+            assert_eq!(
+                canonical_parity(&rot),
+                Some(p0 ^ (r % 2 == 1)),
+                "rotation {r}"
+            );
+            assert_eq!(smallest_rotation(&rot), smallest_rotation(&k));
+        }
+    }
+
+    #[test]
+    fn labels_repeating_with_an_odd_period_leave_the_half_open() {
+        assert_eq!(canonical_parity(&keys("a b c a b c")), None);
+        assert_eq!(canonical_parity(&keys("a a a a")), None);
+        // An even period: every smallest rotation has the same parity.
+        assert_eq!(canonical_parity(&keys("b a b a b a")), Some(true));
+        assert_eq!(canonical_parity(&keys("a b a b a b")), Some(false));
+        assert_eq!(canonical_parity(&[]), None);
+    }
 }

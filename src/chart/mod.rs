@@ -12,6 +12,7 @@ pub mod compare;
 pub mod curves;
 pub mod disk;
 pub mod regions;
+pub mod sides;
 pub mod subdivide;
 
 pub mod layout;

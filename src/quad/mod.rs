@@ -24,7 +24,7 @@ pub mod density;
 pub mod extract;
 pub mod map;
 pub mod quality;
-pub mod sides;
+pub use crate::chart::sides;
 pub mod smooth;
 
 use std::time::Instant;
@@ -136,6 +136,12 @@ pub enum QuadError {
         /// What failed.
         message: String,
     },
+}
+
+impl From<sides::SidesError> for QuadError {
+    fn from(e: sides::SidesError) -> Self {
+        QuadError::Layout(e.0)
+    }
 }
 
 /// The result of [`quadrangulate`].

@@ -18,11 +18,13 @@
 
 use std::collections::HashMap;
 
-use crate::chart::{ChartKind, Layout};
+use super::{ChartKind, Layout};
 use crate::mesh::trimesh::{norm, sub};
 use crate::mesh::{TriMesh, VertexId};
 
-use super::QuadError;
+/// The largest angle (radians) the surface normal may turn along one grid edge of a side:
+/// a side turning more gets a count of at least `turn / MAX_TURN`.
+pub const MAX_TURN: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Directions of rectangle sides walked counter-clockwise.
 pub const DIRS: [[i64; 2]; 4] = [[1, 0], [0, 1], [-1, 0], [0, -1]];
@@ -111,8 +113,14 @@ pub struct SideLayout {
     pub charts: Vec<ChartRect>,
 }
 
-fn lerr(s: impl Into<String>) -> QuadError {
-    QuadError::Layout(s.into())
+/// A layout that violates an invariant its sides rely on (every chart a disk whose corners
+/// lie on its boundary, every side shared by two charts): a bug upstream.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("layout is not quad-meshable: {0}")]
+pub struct SidesError(pub String);
+
+fn lerr(s: impl Into<String>) -> SidesError {
+    SidesError(s.into())
 }
 
 fn edge_key(a: VertexId, b: VertexId) -> (u32, u32) {
@@ -162,7 +170,7 @@ impl SideLayout {
     /// Finds the sides of every chart, matches them across charts, chooses every octagon's
     /// rectangle and groups the sides into chains. Counts are all 1 until
     /// [`SideLayout::set_counts`].
-    pub fn new(layout: &Layout) -> Result<Self, QuadError> {
+    pub fn new(layout: &Layout) -> Result<Self, SidesError> {
         let mesh = &layout.mesh;
         let mut sides: Vec<Side> = Vec::new();
         let mut by_edge: HashMap<(u32, u32), u32> = HashMap::new();
@@ -349,6 +357,42 @@ impl SideLayout {
                         chains[ch].min_count = 2;
                     }
                 }
+            }
+        }
+        // A side along which the surface turns by more than [`MAX_TURN`] cannot be one grid
+        // edge (its quad could not be convex): its chain gets enough pieces.
+        {
+            let mesh = &layout.mesh;
+            let normal = |v: VertexId| {
+                let mut n = [0.0; 3];
+                for h in mesh.outgoing(v) {
+                    let f = mesh.face(h);
+                    let [a, b, c] = mesh.face_vertices(f).map(|x| mesh.position(x));
+                    n = crate::mesh::trimesh::add(
+                        n,
+                        crate::mesh::trimesh::cross(sub(b, a), sub(c, a)),
+                    );
+                }
+                let l = norm(n);
+                if l > 0.0 {
+                    crate::mesh::trimesh::scale(n, 1.0 / l)
+                } else {
+                    n
+                }
+            };
+            for side in &sides {
+                let Some(&first) = side.vertices.first() else {
+                    continue;
+                };
+                let n0 = normal(first);
+                let mut turn = 0.0f64;
+                for &v in &side.vertices[1..] {
+                    let c = crate::mesh::trimesh::dot(n0, normal(v)).clamp(-1.0, 1.0);
+                    turn = turn.max(c.acos());
+                }
+                let need = (turn / MAX_TURN).ceil() as u64;
+                let ch = &mut chains[side.chain as usize];
+                ch.min_count = ch.min_count.max(need);
             }
         }
         for ch in &mut chains {
