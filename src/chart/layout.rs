@@ -1430,7 +1430,9 @@ fn build_unfolded(
     }
     // With `pair`, a layout whose caps cannot be split (or whose charts then fail) is refined
     // instead, from the state before the cap splits; if that fails too, the first error stands.
-    let before_caps = (opts.odd_caps == OddCaps::Pair).then(|| b.clone());
+    // (`subdivide` returned above: this is the `pair` mode.) The state before the splits also
+    // serves a second split with other chord halves.
+    let before_caps = b.clone();
 
     // ---- Caps into quads: a ring of quads around a central patch ----
     // In one Tutte embedding of the cap in the unit disk, centred on the extremum, every
@@ -1500,72 +1502,37 @@ fn build_unfolded(
     }
     let split = |b: Builder, flips: &[bool]| split_caps(b, &plans, flips, chart_seconds, t1);
     let canonical = vec![false; plans.len()];
-    let layout = match split(b.clone(), &canonical) {
+    // The canonical split is embedded; the others are scored on its sides, with the chords
+    // of the flipped caps moved combinatorially ([`predicted_mismatch`]), and only a winner
+    // is embedded too.
+    let layout = match split(b, &canonical) {
         Ok((first, used)) => {
             let free: Vec<usize> = (0..plans.len()).filter(|&i| used[i]).collect();
-            let mut best = (chain_mismatch(&first), canonical, first);
-            if !free.is_empty() && best.0.is_finite() {
-                let masks: Vec<Vec<usize>> = if free.len() <= MAX_FLIPPED_CAPS {
-                    (1..1usize << free.len())
-                        .map(|m| {
-                            (0..free.len())
-                                .filter(|j| m >> j & 1 == 1)
-                                .map(|j| free[j])
-                                .collect()
-                        })
-                        .collect()
-                } else {
-                    free.iter().map(|&i| vec![i]).collect()
-                };
-                // What a choice is compared by after its mismatch: fewer flips, then the
-                // flipped caps' labels.
-                let rank = |flips: &[bool]| -> (usize, Vec<&str>) {
-                    let mut sigs: Vec<&str> = (0..plans.len())
-                        .filter(|&i| flips[i])
-                        .map(|i| plans[i].signature.as_str())
-                        .collect();
-                    sigs.sort_unstable();
-                    (sigs.len(), sigs)
-                };
-                for mask in masks {
-                    let mut flips = vec![false; plans.len()];
-                    for &i in &mask {
-                        flips[i] = true;
+            let choice = match super::sides::SideLayout::new(&first) {
+                Ok(sides) if !free.is_empty() => choose_flips(&sides, &plans, &free),
+                _ => None,
+            };
+            let mut layout = match choice {
+                Some(flips) => match split(before_caps.clone(), &flips) {
+                    Ok((chosen, _)) => chosen,
+                    Err(e) => {
+                        debug_note(format_args!("flipped cap split failed: {e}"));
+                        first
                     }
-                    let Ok((cand, _)) = split(b.clone(), &flips) else {
-                        continue;
-                    };
-                    let score = chain_mismatch(&cand);
-                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                        eprintln!(
-                            "caps flipped {mask:?}: chain mismatch {score:.4} (best {:.4})",
-                            best.0
-                        );
-                    }
-                    let better = if score < best.0 * (1.0 - MISMATCH_TIE) {
-                        true
-                    } else if score <= best.0 * (1.0 + MISMATCH_TIE) {
-                        rank(&flips) < rank(&best.1)
-                    } else {
-                        false
-                    };
-                    if better {
-                        best = (score, flips, cand);
-                    }
-                }
-            }
-            let mut layout = best.2;
+                },
+                None => first,
+            };
             layout.t_removal_seconds = t1.elapsed().as_secs_f64();
             Ok(layout)
         }
         Err(e) => Err(e),
     };
-    match (layout, before_caps) {
-        (Err(e), Some(before)) => {
+    match layout {
+        Err(e) => {
             debug_note(format_args!("{e}: Catmull-Clark refinement"));
-            subdivided_layout(before, &extrema, chart_seconds, t1).map_err(|_| e)
+            subdivided_layout(before_caps, &extrema, chart_seconds, t1).map_err(|_| e)
         }
-        (layout, _) => layout,
+        layout => layout,
     }
 }
 
@@ -1580,35 +1547,181 @@ struct CapPlan {
     signature: String,
 }
 
-/// The caps whose chord half is tried flipped in every combination (more: one at a time).
-const MAX_FLIPPED_CAPS: usize = 3;
-
 /// Relative difference of [`chain_mismatch`] under which two cap splits tie. The mismatch is
 /// one side's length against its chain's mean, so poses and triangulations of one layout
 /// move it by a few percent, while a split that makes a chain mix long and short sides
 /// raises it by a factor (1.5–3 on the shared meshes): only a clear gain flips a cap.
 const MISMATCH_TIE: f64 = 0.2;
 
-/// How badly the layout's chains mix side lengths: the largest `length² / mean length of its
-/// chain` over all sides (a length). One count per chain cuts a side into `count` pieces of
-/// `length / count` with `count ≈ mean / L`, so this is the longest piece in units of `L`,
-/// times `L`: the side a grid of any density samples worst. `∞` when the sides cannot be
-/// built.
-fn chain_mismatch(layout: &Layout) -> f64 {
-    let Ok(sides) = super::sides::SideLayout::new(layout) else {
-        return f64::INFINITY;
+/// The caps whose chord half is tried flipped in every combination (more: one at a time).
+const MAX_FLIPPED_CAPS: usize = 8;
+
+/// The flips of the caps `free` (whose chord half mattered) that make the chains of the
+/// canonical layout's `sides` mix side lengths clearly less than it does; `None` to keep it.
+/// Among scores within [`MISMATCH_TIE`] of the best the fewest flips win, then the flipped
+/// caps whose labels come first.
+fn choose_flips(
+    sides: &super::sides::SideLayout,
+    plans: &[CapPlan],
+    free: &[usize],
+) -> Option<Vec<bool>> {
+    let masks: Vec<Vec<usize>> = if free.len() <= MAX_FLIPPED_CAPS {
+        (1..1usize << free.len())
+            .map(|m| {
+                (0..free.len())
+                    .filter(|j| m >> j & 1 == 1)
+                    .map(|j| free[j])
+                    .collect()
+            })
+            .collect()
+    } else {
+        free.iter().map(|&i| vec![i]).collect()
     };
-    let mut worst = 0.0f64;
-    for ch in &sides.chains {
-        if !(ch.mean_length > 0.0) {
+    let rank = |flips: &[bool]| -> (usize, Vec<&str>) {
+        let mut sigs: Vec<&str> = (0..plans.len())
+            .filter(|&i| flips[i])
+            .map(|i| plans[i].signature.as_str())
+            .collect();
+        sigs.sort_unstable();
+        (sigs.len(), sigs)
+    };
+    let canonical = vec![false; plans.len()];
+    let mut best = (predicted_mismatch(sides, &[])?, canonical);
+    for mask in masks {
+        let centers: Vec<VertexId> = mask.iter().map(|&i| plans[i].center).collect();
+        let Some(score) = predicted_mismatch(sides, &centers) else {
             continue;
+        };
+        let mut flips = vec![false; plans.len()];
+        for &i in &mask {
+            flips[i] = true;
         }
-        for &g in &ch.sides {
-            let len = sides.sides[g as usize].length;
-            worst = worst.max(len * len / ch.mean_length);
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            eprintln!(
+                "caps flipped {mask:?}: chain mismatch {score:.4} (best {:.4})",
+                best.0
+            );
+        }
+        let better = if score < best.0 * (1.0 - MISMATCH_TIE) {
+            true
+        } else if score <= best.0 * (1.0 + MISMATCH_TIE) {
+            rank(&flips) < rank(&best.1)
+        } else {
+            false
+        };
+        if better {
+            best = (score, flips);
         }
     }
-    worst
+    best.1.iter().any(|&f| f).then_some(best.1)
+}
+
+/// How badly the chains of a layout mix side lengths: the largest `length² / mean length of
+/// its chain` over all sides (a length). One count per chain cuts a side into `count` pieces
+/// of `length / count` with `count ≈ mean / L`, so this is the longest piece in units of `L`,
+/// times `L`: the side a grid of any density samples worst.
+///
+/// Scored on `sides` as they are, except that the caps of the extrema `flipped` have their
+/// chords from the extremum moved to the other half: the charts around each such extremum
+/// (quads, two of whose sides are chords from it) are replaced by the charts of the shifted
+/// grouping of their outer sides, whose new chords get the mean length of the old ones.
+/// `None` when the charts around a flipped extremum do not form that fan.
+fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) -> Option<f64> {
+    let n_real = sides.sides.len();
+    let mut lengths: Vec<f64> = sides.sides.iter().map(|s| s.length).collect();
+    let mut gone = vec![false; n_real];
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let mut fan_chart = vec![false; sides.charts.len()];
+    for &c in flipped {
+        // The fan: (spoke in, outer, outer, spoke out) per chart, rotated to start at `c`.
+        let mut fan: Vec<[usize; 4]> = Vec::new();
+        for (ci, r) in sides.charts.iter().enumerate() {
+            let Some(k) = r.corners.iter().position(|&v| v == c) else {
+                continue;
+            };
+            if r.kind != ChartKind::Quad {
+                return None;
+            }
+            fan_chart[ci] = true;
+            fan.push([0, 1, 2, 3].map(|i| r.sides[(k + i) % 4].0 as usize));
+        }
+        // Cyclic order: a chart's last side (back to `c`) is the next one's first.
+        let m = fan.len();
+        if m < 2 {
+            return None;
+        }
+        let mut order = vec![0usize];
+        while order.len() < m {
+            let last = fan[*order.last()?][3];
+            let next = (0..m).find(|&j| fan[j][0] == last)?;
+            if order.contains(&next) {
+                return None;
+            }
+            order.push(next);
+        }
+        let spoke_len = order.iter().map(|&j| lengths[fan[j][0]]).sum::<f64>() / m as f64;
+        for &j in &order {
+            gone[fan[j][0]] = true;
+        }
+        let outer: Vec<usize> = order.iter().flat_map(|&j| [fan[j][1], fan[j][2]]).collect();
+        // New chords: one between outer sides 2j and 2j + 1 (shifted by one from the old).
+        let first_new = lengths.len();
+        lengths.extend(std::iter::repeat_n(spoke_len, m));
+        let n = outer.len();
+        for j in 0..m {
+            // Chart (chord j, outer 2j+1, outer 2j+2, chord j+1): opposite sides pair.
+            let (a, b) = (outer[(2 * j + 1) % n], outer[(2 * j + 2) % n]);
+            pairs.push((first_new + j, b));
+            pairs.push((a, first_new + (j + 1) % m));
+        }
+    }
+    for (ci, r) in sides.charts.iter().enumerate() {
+        if !fan_chart[ci] {
+            pairs.extend(
+                r.pairs
+                    .iter()
+                    .map(|&(a, b)| (r.sides[a].0 as usize, r.sides[b].0 as usize)),
+            );
+        }
+    }
+    // Chains by union-find.
+    let total = lengths.len();
+    let mut parent: Vec<usize> = (0..total).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for (a, b) in pairs {
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut sum = vec![0.0; total];
+    let mut count = vec![0usize; total];
+    for g in 0..total {
+        if g < n_real && gone[g] {
+            continue;
+        }
+        let r = find(&mut parent, g);
+        sum[r] += lengths[g];
+        count[r] += 1;
+    }
+    let mut worst = 0.0f64;
+    for g in 0..total {
+        if g < n_real && gone[g] {
+            continue;
+        }
+        let r = find(&mut parent, g);
+        let mean = sum[r] / count[r] as f64;
+        if mean > 0.0 {
+            worst = worst.max(lengths[g] * lengths[g] / mean);
+        }
+    }
+    Some(worst)
 }
 
 /// Splits every cap of `plans` (the half of cap `i` flipped when `flips[i]`) and extracts the
