@@ -231,6 +231,19 @@ fn bent_horse_gives_equivalent_layouts() {
 }
 
 #[test]
+fn bent_eight_gives_equivalent_layouts() {
+    // eight.off (genus 2) is longest along z; it bends towards x between 30% and 70% of it.
+    // Auto extrema: the maximum and the minimum on the tips of its two lobes, four saddles
+    // at the handles. (The sweep of every shared mesh, `pose_equivalence_rates_on_every_good_
+    // mesh`, measured 12 of 28 pairs equivalent for this bend in session 4.)
+    check_family(
+        "eight.off",
+        bent_family("eight.off", 2, 0, 0.3, 0.7),
+        Expect::AllEquivalent,
+    );
+}
+
+#[test]
 fn bent_sphere_gives_equivalent_layouts() {
     // No protrusions: the diameter rule, one maximum and one minimum.
     check_family(
