@@ -1508,9 +1508,12 @@ fn build_unfolded(
     let layout = match split(b, &canonical) {
         Ok((first, used)) => {
             let free: Vec<usize> = (0..plans.len()).filter(|&i| used[i]).collect();
-            let choice = match super::sides::SideLayout::new(&first) {
-                Ok(sides) if !free.is_empty() => choose_flips(&sides, &plans, &free),
-                _ => None,
+            let choice = if free.is_empty() {
+                None
+            } else {
+                super::sides::SideLayout::new(&first)
+                    .ok()
+                    .and_then(|sides| choose_flips(&sides, &plans, &free))
             };
             let mut layout = match choice {
                 Some(flips) => match split(before_caps.clone(), &flips) {
