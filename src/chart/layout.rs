@@ -1516,13 +1516,19 @@ fn build_unfolded(
                     .and_then(|sides| choose_flips(&sides, &plans, &free))
             };
             let mut layout = match choice {
-                Some(flips) => match split(before_caps.clone(), &flips) {
-                    Ok((chosen, _)) => chosen,
-                    Err(e) => {
-                        debug_note(format_args!("flipped cap split failed: {e}"));
-                        first
+                Some(flips) => {
+                    // The canonical layout is dropped first (at millions of vertices each
+                    // copy of the refined mesh counts); should the other split fail, the
+                    // canonical one is made again (deterministic, it succeeded).
+                    drop(first);
+                    match split(before_caps.clone(), &flips) {
+                        Ok((chosen, _)) => chosen,
+                        Err(e) => {
+                            debug_note(format_args!("flipped cap split failed: {e}"));
+                            split(before_caps.clone(), &canonical)?.0
+                        }
                     }
-                },
+                }
                 None => first,
             };
             layout.t_removal_seconds = t1.elapsed().as_secs_f64();
