@@ -1259,22 +1259,18 @@ fn build_unfolded(
     for _round in 0..4 {
         for &node in &cap_nodes {
             let k = cap_points.get(&node).map_or(0, |p| p.len());
-            if k == 0 {
-                // Four evenly spread: add one, then three in the largest gaps.
+            // None: four evenly spread (one, then three in the largest gaps); two: two more.
+            let more = match k {
+                0 => 4,
+                2 => 2,
+                1 if subdivide => 2,
+                _ => 0,
+            };
+            if more > 0 {
                 add_points(
                     &mut b,
                     node,
-                    4,
-                    &|_| true,
-                    &mut cap_points,
-                    &mut extras,
-                    false,
-                )?;
-            } else if k == 2 || (subdivide && k == 1) {
-                add_points(
-                    &mut b,
-                    node,
-                    2,
+                    more,
                     &|_| true,
                     &mut cap_points,
                     &mut extras,
@@ -1448,11 +1444,12 @@ fn build_unfolded(
     // from the extremum decides which strips of charts entering the cap continue into which
     // (the chains of sides that share one subdivision count). Each cap's *canonical* half
     // follows the corners' labels in the contour's direction ([`canonical_parity`]), not
-    // where the contour happens to start; then the caps whose half matters are flipped in
-    // turn (all combinations of up to [`MAX_FLIPPED_CAPS`], else one at a time) and the
-    // layout whose chains keep their sides' lengths closest ([`chain_mismatch`]) is kept:
-    // ties (within [`MISMATCH_TIE`]) go to the fewest flips, then to the flipped caps whose
-    // labels come first, so the choice depends on the layout's structure and lengths only.
+    // where the contour happens to start. Then flipping the caps whose half matters (all
+    // combinations of up to [`MAX_FLIPPED_CAPS`], else one at a time) is scored on the
+    // canonical layout's sides ([`predicted_mismatch`], [`choose_flips`]); a clearly better
+    // choice is split again from the state before the caps. Ties (within [`MISMATCH_TIE`])
+    // go to the fewest flips, then to the flipped caps whose labels come first, so the choice
+    // depends on the layout's structure and lengths only.
     let mut plans: Vec<CapPlan> = Vec::with_capacity(cap_nodes.len());
     for &node in &cap_nodes {
         let c = cap_contour[&node];
@@ -1556,7 +1553,7 @@ struct CapPlan {
     signature: String,
 }
 
-/// Relative difference of [`chain_mismatch`] under which two cap splits tie. The mismatch is
+/// Relative difference of [`predicted_mismatch`] under which two cap splits tie. The mismatch is
 /// one side's length against its chain's mean, so poses and triangulations of one layout
 /// move it by a few percent, while a split that makes a chain mix long and short sides
 /// raises it by a factor (1.5–3 on the shared meshes): only a clear gain flips a cap.
@@ -1693,21 +1690,11 @@ fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) ->
             );
         }
     }
-    // Chains by union-find.
+    // Chains by union-find (as `SideLayout::new` makes them).
     let total = lengths.len();
-    let mut parent: Vec<usize> = (0..total).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
+    let mut uf = super::sides::UnionFind::new(total);
     for (a, b) in pairs {
-        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-        if ra != rb {
-            parent[ra.max(rb)] = ra.min(rb);
-        }
+        uf.union(a as u32, b as u32);
     }
     let mut sum = vec![0.0; total];
     let mut count = vec![0usize; total];
@@ -1715,7 +1702,7 @@ fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) ->
         if g < n_real && gone[g] {
             continue;
         }
-        let r = find(&mut parent, g);
+        let r = uf.find(g as u32) as usize;
         sum[r] += lengths[g];
         count[r] += 1;
     }
@@ -1724,7 +1711,7 @@ fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) ->
         if g < n_real && gone[g] {
             continue;
         }
-        let r = find(&mut parent, g);
+        let r = uf.find(g as u32) as usize;
         let mean = sum[r] / count[r] as f64;
         if mean > 0.0 {
             worst = worst.max(lengths[g] * lengths[g] / mean);

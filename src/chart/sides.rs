@@ -147,10 +147,14 @@ fn corner_angle(mesh: &TriMesh, chart_of_face: &[u32], chart: u32, v: VertexId) 
     total
 }
 
-struct UnionFind(Vec<u32>);
+/// Disjoint sets of `0..n` (path halving; the smaller index is the root).
+pub(crate) struct UnionFind(Vec<u32>);
 
 impl UnionFind {
-    fn find(&mut self, mut x: u32) -> u32 {
+    pub(crate) fn new(n: usize) -> Self {
+        Self((0..n as u32).collect())
+    }
+    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
         while self.0[x as usize] != x {
             let p = self.0[self.0[x as usize] as usize];
             self.0[x as usize] = p;
@@ -158,7 +162,7 @@ impl UnionFind {
         }
         x
     }
-    fn union(&mut self, a: u32, b: u32) {
+    pub(crate) fn union(&mut self, a: u32, b: u32) {
         let (ra, rb) = (self.find(a), self.find(b));
         if ra != rb {
             self.0[ra.max(rb) as usize] = ra.min(rb);
@@ -326,7 +330,7 @@ impl SideLayout {
             )));
         }
         // Chains.
-        let mut uf = UnionFind((0..sides.len() as u32).collect());
+        let mut uf = UnionFind::new(sides.len());
         for r in &charts {
             for &(a, b) in &r.pairs {
                 uf.union(r.sides[a].0, r.sides[b].0);
