@@ -417,7 +417,7 @@ fn dirichlet_scaled(
 }
 
 /// Computes the field (without simplification or simple-making; see
-/// [`crate::topology::simplify`] and [`super::simple::SimpleFunction`]).
+/// [`mod@crate::topology::simplify`] and [`super::simple::SimpleFunction`]).
 pub fn compute_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Field, FieldError> {
     compute_field_prepared(mesh, opts, None)
 }

@@ -1,7 +1,7 @@
 //! Critical points and the Reeb graph of a simple piecewise-linear function.
 //!
 //! - [`critical`]: link-based classification (max, min, saddle with multiplicity).
-//! - [`simplify`]: persistence-driven cancellation of noisy extremum–saddle pairs.
+//! - [`mod@simplify`]: persistence-driven cancellation of noisy extremum–saddle pairs.
 //! - [`reeb`]: the Reeb graph by a level-set sweep; every vertex assigned to a node or arc.
 //! - [`tips`]: protrusion tips (maxima of the average geodesic distance), the default extrema.
 //! - [`unfold`]: saddles of multiplicity `m > 1` split into `m` simple saddles.
