@@ -1438,7 +1438,8 @@ fn build_unfolded(
     // every other ring point for n ≥ 6. Every boundary corner so gets a spoke (no flat
     // ~180° chart corner on the contour) and no chart corner has a straight angle at the
     // extremum. All chords are straight segments of one map meeting only at their ends, traced
-    // and embedded exactly (no snapping), so they can neither cross nor touch.
+    // and embedded exactly (up to [`CAP_CHORD_SNAP`] of an edge, onto free vertices only), so
+    // they can neither cross nor touch.
     //
     // Which half of the ring points (or, split by spokes, of the corners) gets the chords
     // from the extremum decides which strips of charts entering the cap continue into which
@@ -1497,41 +1498,44 @@ fn build_unfolded(
             signature,
         });
     }
-    let split = |b: Builder, flips: &[bool]| split_caps(b, &plans, flips, chart_seconds, t1);
     let canonical = vec![false; plans.len()];
-    // The canonical split is embedded; the others are scored on its sides, with the chords
-    // of the flipped caps moved combinatorially ([`predicted_mismatch`]), and only a winner
-    // is embedded too.
-    let layout = match split(b, &canonical) {
-        Ok((first, used)) => {
-            let free: Vec<usize> = (0..plans.len()).filter(|&i| used[i]).collect();
-            let choice = if free.is_empty() {
-                None
-            } else {
-                super::sides::SideLayout::new(&first)
-                    .ok()
-                    .and_then(|sides| choose_flips(&sides, &plans, &free))
-            };
-            let mut layout = match choice {
-                Some(flips) => {
-                    // The canonical layout is dropped first (at millions of vertices each
-                    // copy of the refined mesh counts); should the other split fail, the
-                    // canonical one is made again (deterministic, it succeeded).
-                    drop(first);
-                    match split(before_caps.clone(), &flips) {
-                        Ok((chosen, _)) => chosen,
-                        Err(e) => {
-                            debug_note(format_args!("flipped cap split failed: {e}"));
-                            split(before_caps.clone(), &canonical)?.0
-                        }
-                    }
+    let legacy = |flips: &[bool]| split_caps(before_caps.clone(), &plans, flips, chart_seconds, t1);
+    // The rings do not depend on the chord halves: every cap's ring is embedded once, and
+    // only the chords from the extrema (and caps split by spokes) are made per choice. When
+    // that fails, every cap is split again in one go from the state before the caps, with
+    // every ring radius tried against its chords ([`split_caps`]).
+    let (ringed, rings) = ring_caps(b, &plans);
+    let any_free = plans
+        .iter()
+        .zip(&rings)
+        .any(|(p, r)| r.is_none() || p.corners.len() >= 6);
+    let after_rings = any_free.then(|| ringed.clone());
+    let finish =
+        |b: Builder, flips: &[bool]| finish_caps(b, &plans, &rings, flips, chart_seconds, t1);
+    let layout = match finish(ringed, &canonical) {
+        Ok((first, used)) => with_best_flips(first, &used, &plans, t1, &mut |flips| {
+            let again = after_rings
+                .clone()
+                .ok_or_else(|| fail("no free cap to split again"))?;
+            match finish(again, flips) {
+                Ok(l) => Ok(l.0),
+                Err(e) if flips.iter().any(|&f| f) => {
+                    debug_note(format_args!("chords of the flipped caps failed: {e}"));
+                    legacy(flips).map(|l| l.0)
                 }
-                None => first,
-            };
-            layout.t_removal_seconds = t1.elapsed().as_secs_f64();
-            Ok(layout)
+                Err(e) => Err(e),
+            }
+        }),
+        Err(e) => {
+            debug_note(format_args!("chords after the rings failed: {e}"));
+            drop(after_rings);
+            match legacy(&canonical) {
+                Ok((first, used)) => with_best_flips(first, &used, &plans, t1, &mut |flips| {
+                    legacy(flips).map(|l| l.0)
+                }),
+                Err(e) => Err(e),
+            }
         }
-        Err(e) => Err(e),
     };
     match layout {
         Err(e) => {
@@ -1540,6 +1544,45 @@ fn build_unfolded(
         }
         layout => layout,
     }
+}
+
+/// The canonical layout `first` (whose caps `used` had their chord half matter), or the
+/// layout of a clearly better choice of flipped caps ([`choose_flips`]) made by `split`. The
+/// others are scored on the canonical layout's sides, with the chords of the flipped caps
+/// moved combinatorially ([`predicted_mismatch`]); only a winner is embedded. Should its split
+/// fail, the canonical one is made again (deterministic: it succeeded).
+fn with_best_flips(
+    first: Layout,
+    used: &[bool],
+    plans: &[CapPlan],
+    t1: std::time::Instant,
+    split: &mut dyn FnMut(&[bool]) -> Result<Layout, LayoutError>,
+) -> Result<Layout, LayoutError> {
+    let free: Vec<usize> = (0..plans.len()).filter(|&i| used[i]).collect();
+    let choice = if free.is_empty() {
+        None
+    } else {
+        super::sides::SideLayout::new(&first)
+            .ok()
+            .and_then(|sides| choose_flips(&sides, plans, &free))
+    };
+    let mut layout = match choice {
+        Some(flips) => {
+            // The canonical layout is dropped first (at millions of vertices each copy of
+            // the refined mesh counts).
+            drop(first);
+            match split(&flips) {
+                Ok(chosen) => chosen,
+                Err(e) => {
+                    debug_note(format_args!("flipped cap split failed: {e}"));
+                    split(&vec![false; plans.len()])?
+                }
+            }
+        }
+        None => first,
+    };
+    layout.t_removal_seconds = t1.elapsed().as_secs_f64();
+    Ok(layout)
 }
 
 /// How a cap is split: its contour, extremum, corners in the contour's direction, the
@@ -1752,12 +1795,15 @@ fn split_caps(
             // Every change a split makes adds faces or curves: an attempt that failed before
             // either left `b` as it was. After the last one the fallback restores `b` anyway.
             let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            match split_cap_ring(&mut b, center, c, corners, rho, odd) {
-                Ok(true) => {
+            match split_cap_ring(&mut b, center, c, corners, rho).and_then(|r| {
+                r.map(|ring| split_cap_center(&mut b, center, c, &ring, odd))
+                    .transpose()
+            }) {
+                Ok(Some(())) => {
                     result = Ok(());
                     break;
                 }
-                Ok(false) => {
+                Ok(None) => {
                     // Decided by the corners alone: no other radius changes it.
                     result = Err(fail(format!(
                         "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
@@ -1803,6 +1849,101 @@ fn split_caps(
     let t_removal_seconds = t1.elapsed().as_secs_f64();
 
     // ---- Charts ----
+    let centers: HashSet<u32> = plans
+        .iter()
+        .map(|p| p.center.0)
+        .filter(|v| !flat_centers.contains(v))
+        .collect();
+    let layout = extract_charts(
+        b.mesh,
+        &b.curves,
+        &centers,
+        chart_seconds,
+        t_removal_seconds,
+    )?;
+    Ok((layout, used))
+}
+
+/// The rings of every cap ([`split_cap_ring`], each ring radius in turn), which do not
+/// depend on the chord halves; `None` for a cap to be split by spokes (its corners leave a
+/// gap too wide for a ring, or no radius fitted one).
+fn ring_caps(mut b: Builder, plans: &[CapPlan]) -> (Builder, Vec<Option<RingCap>>) {
+    let mut rings = Vec::with_capacity(plans.len());
+    for plan in plans {
+        let (center, c, corners) = (plan.center, plan.c, &plan.corners);
+        let snapshot = b.clone();
+        let mut ringed = None;
+        for (k, &rho) in RING_RADII.iter().enumerate() {
+            let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
+            match split_cap_ring(&mut b, center, c, corners, rho) {
+                Ok(Some(r)) => {
+                    ringed = Some(r);
+                    break;
+                }
+                // Decided by the corners alone, nothing changed.
+                Ok(None) => break,
+                Err(e) => {
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!("ring at radius {rho}: {e}");
+                    }
+                }
+            }
+            let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
+            if changed && k + 1 < RING_RADII.len() {
+                b = snapshot.clone();
+            }
+        }
+        if ringed.is_none() {
+            b = snapshot;
+        }
+        rings.push(ringed);
+    }
+    (b, rings)
+}
+
+/// The caps' split finished from the state [`ring_caps`] left (`rings`): chords from the
+/// extremum in the ringed caps with 6 or more corners, spokes in the others, with each cap's
+/// canonical half flipped where `flips` says; then the charts. Also returns which caps' half
+/// mattered.
+fn finish_caps(
+    mut b: Builder,
+    plans: &[CapPlan],
+    rings: &[Option<RingCap>],
+    flips: &[bool],
+    chart_seconds: f64,
+    t1: std::time::Instant,
+) -> Result<(Layout, Vec<bool>), LayoutError> {
+    let mut used = vec![false; plans.len()];
+    let mut flat_centers: HashSet<u32> = HashSet::new();
+    for (i, (plan, ringed)) in plans.iter().zip(rings).enumerate() {
+        let (center, c, corners) = (plan.center, plan.c, &plan.corners);
+        let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
+        match ringed {
+            Some(_) if corners.len() == 4 => {
+                flat_centers.insert(center.0);
+            }
+            Some(r) => {
+                used[i] = true;
+                split_cap_center(&mut b, center, c, r, odd)?;
+            }
+            None => {
+                // Spokes to every other corner; when those to the chosen half fail, to the
+                // others; when both fail, the caller splits the caps again from before them.
+                used[i] = true;
+                let snapshot = b.clone();
+                if let Err(e) = split_cap_spokes(&mut b, center, c, corners, odd) {
+                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                        eprintln!("spokes to the chosen half of the corners failed: {e}");
+                    }
+                    b = snapshot;
+                    if split_cap_spokes(&mut b, center, c, corners, !odd).is_err() {
+                        return Err(e);
+                    }
+                }
+            }
+        }
+    }
+    let t_removal_seconds = t1.elapsed().as_secs_f64();
     let centers: HashSet<u32> = plans
         .iter()
         .map(|p| p.center.0)
@@ -1949,9 +2090,9 @@ fn embed_cap_chord(
     map.set_cone(cone);
     let line = if cone.is_some() {
         map.chord(&b.mesh, a, z)
-            .or_else(|_| map.chord_snapped(&b.mesh, a, z, 0.0))
+            .or_else(|_| map.chord_snapped(&b.mesh, a, z, CAP_CHORD_SNAP))
     } else {
-        map.chord_snapped(&b.mesh, a, z, 0.0)
+        map.chord_snapped(&b.mesh, a, z, CAP_CHORD_SNAP)
     }
     .map_err(|e| fail(format!("cap of vertex {center}: chord {a}–{z}: {e}")))?;
     let mark = b.mesh.edge_split_log().len();
@@ -1982,6 +2123,13 @@ fn embed_cap_chord(
     b.curves.add(chain, false, CurveKind::Spoke);
     Ok(())
 }
+
+/// Crossings of a cap chord within this fraction of an edge from a free interior vertex go
+/// through the vertex instead. The chords are straight in one map and meet only at their ends
+/// (vertices already on a chord are never snapped onto), so this moves a chord by at most a
+/// thousandth of an edge; exact crossings there made triangles a ten-millionth of the mean
+/// area on a 3M-vertex horse (every ring radius failed the sliver check on its largest cap).
+const CAP_CHORD_SNAP: f64 = 1e-3;
 
 /// The cap's Tutte map centred on the extremum: every vertex's position, the extremum's, and
 /// those of `targets`.
@@ -2017,8 +2165,7 @@ fn split_cap_ring(
     c: usize,
     corners: &[VertexId],
     rho: f64,
-    odd: bool,
-) -> Result<bool, LayoutError> {
+) -> Result<Option<RingCap>, LayoutError> {
     let n = corners.len();
     let mut faces = CapFaces::new(b, center, c);
     let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, corners)?;
@@ -2067,7 +2214,7 @@ fn split_cap_ring(
         })
         .fold(0.0, f64::max);
     if widest > RING_MAX_GAP {
-        return Ok(false);
+        return Ok(None);
     }
     let phi = (0..n)
         .map(|i| alpha[i] - tau * i as f64 / n as f64)
@@ -2160,31 +2307,69 @@ fn split_cap_ring(
             &mut faces,
         )?;
     }
-    if n >= 6 {
-        // Chords from the extremum crowd around it: each may snap to vertices, but only
-        // inside its own cone of directions, so they cannot touch.
-        let spokes: Vec<VertexId> = ring
-            .iter()
-            .skip(usize::from(odd))
-            .step_by(2)
-            .copied()
-            .collect();
-        let ends: Vec<[f64; 2]> = spokes
-            .iter()
-            .map(|v| uv.get(&v.0).copied().unwrap_or(apex))
-            .collect();
-        let cones = super::disk::chord_cones(apex, &ends);
-        for (k, &r) in spokes.iter().enumerate() {
-            embed_cap_chord(b, center, &mut uv, center, r, Some(cones[k]), &mut faces)?;
-        }
-    }
     // Exact chords may pass very close to vertices: no sliver below the layout's limit.
     if let Some(f) = cap_sliver(b, &faces) {
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            debug_sliver(&b.mesh, &b.curves, f);
+        }
         return Err(fail(format!(
             "cap of vertex {center}: the ring made a near-degenerate triangle ({f})"
         )));
     }
-    Ok(true)
+    Ok(Some(RingCap { ring, uv, apex }))
+}
+
+/// A cap whose ring is embedded ([`split_cap_ring`]): its ring points in the corners' order
+/// and the cap's map (every vertex's position, the extremum's).
+#[derive(Clone)]
+struct RingCap {
+    ring: Vec<VertexId>,
+    uv: HashMap<u32, [f64; 2]>,
+    apex: [f64; 2],
+}
+
+/// Splits the central patch of a ringed cap with `n ≥ 6` corners by chords from the extremum
+/// to every other ring point (from the second when `odd`); nothing for `n = 4`.
+fn split_cap_center(
+    b: &mut Builder,
+    center: VertexId,
+    c: usize,
+    ringed: &RingCap,
+    odd: bool,
+) -> Result<(), LayoutError> {
+    if ringed.ring.len() < 6 {
+        return Ok(());
+    }
+    let mut faces = CapFaces::new(b, center, c);
+    let mut uv = ringed.uv.clone();
+    let apex = ringed.apex;
+    // Chords from the extremum crowd around it: each may snap to vertices, but only inside
+    // its own cone of directions, so they cannot touch.
+    let spokes: Vec<VertexId> = ringed
+        .ring
+        .iter()
+        .skip(usize::from(odd))
+        .step_by(2)
+        .copied()
+        .collect();
+    let ends: Vec<[f64; 2]> = spokes
+        .iter()
+        .map(|v| uv.get(&v.0).copied().unwrap_or(apex))
+        .collect();
+    let cones = super::disk::chord_cones(apex, &ends);
+    for (k, &r) in spokes.iter().enumerate() {
+        embed_cap_chord(b, center, &mut uv, center, r, Some(cones[k]), &mut faces)?;
+    }
+    if let Some(f) = cap_sliver(b, &faces) {
+        if std::env::var_os("TOPCHART_DEBUG").is_some() {
+            debug_sliver(&b.mesh, &b.curves, f);
+        }
+        return Err(fail(format!(
+            "cap of vertex {center}: the chords from the extremum made a near-degenerate \
+             triangle ({f})"
+        )));
+    }
+    Ok(())
 }
 
 /// A face of the cap with area at most [`MIN_AREA`] of the squared bounding-box diagonal.

@@ -9,7 +9,7 @@
 //! (the global maximum of the AGD) comes first.
 
 use crate::field::SimpleFunction;
-use crate::field::geodesic::{EdgeGraph, diameter_endpoints_in};
+use crate::field::geodesic::{EdgeGraph, diameter_sweeps};
 use crate::mesh::{TriMesh, VertexId};
 
 use super::simplify::minima_persistence;
@@ -52,11 +52,20 @@ pub fn average_geodesic_distance(mesh: &TriMesh, samples: usize) -> Vec<f64> {
         return sum;
     }
     let graph = EdgeGraph::new(mesh);
-    let (a, _) = diameter_endpoints_in(mesh, &graph);
+    // The diameter's sweeps already hold the distances from the first sample (`a`) and, most
+    // often, from the second (`b`, the farthest from `a`).
+    let sweeps = diameter_sweeps(mesh, &graph);
+    let mut known = vec![(sweeps.a, sweeps.from_a)];
+    if let Some(d) = sweeps.from_b {
+        known.push((sweeps.b, d));
+    }
     let mut nearest = vec![f64::INFINITY; n];
-    let mut s = a;
+    let mut s = sweeps.a;
     for _ in 0..samples.max(1) {
-        let d = graph.distances(&[s]);
+        let d = match known.iter().position(|k| k.0 == s) {
+            Some(i) => known.swap_remove(i).1,
+            None => graph.distances(&[s]),
+        };
         for i in 0..n {
             sum[i] += d[i];
             nearest[i] = nearest[i].min(d[i]);
