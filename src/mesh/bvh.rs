@@ -40,6 +40,8 @@ pub struct Bvh {
     /// The triangles in leaf-slot order (`tris[k]` is triangle `order[k]`), so a leaf's
     /// triangles are read contiguously.
     tris: Vec<[[f64; 3]; 3]>,
+    /// The leaf slot of every triangle (the inverse of `order`).
+    slot_of: Vec<u32>,
 }
 
 /// A traversal stack that lives on the call stack up to [`INLINE_STACK`] entries (the tree
@@ -297,7 +299,13 @@ impl Bvh {
         root[0] = ctx.build(&mut order, 0, rest, 1);
         // Store the triangles in leaf order (the same triangles, read contiguously).
         let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
-        Self { nodes, order, tris }
+        let slot_of = inverse(&order);
+        Self {
+            nodes,
+            order,
+            tris,
+            slot_of,
+        }
     }
 
     /// The original sequential build (the reference [`Bvh::new`] must equal).
@@ -366,7 +374,13 @@ impl Bvh {
             stack.push((left + 1, mid, e));
         }
         let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
-        Self { nodes, order, tris }
+        let slot_of = inverse(&order);
+        Self {
+            nodes,
+            order,
+            tris,
+            slot_of,
+        }
     }
 
     /// Number of triangles.
@@ -381,6 +395,19 @@ impl Bvh {
 
     /// The closest point on the triangles to `p` (`None` when there are no triangles).
     pub fn closest(&self, p: [f64; 3]) -> Option<Closest> {
+        self.closest_from(p, None)
+    }
+
+    /// [`Bvh::closest`] for a point known to lie near triangle `hint` (e.g. the closest
+    /// triangle of a point a small step away): the search starts with that triangle's
+    /// distance as the bound, so most boxes are pruned at once. The same point as
+    /// [`Bvh::closest`] except where two triangles are exactly as close (then `hint` wins,
+    /// e.g. on the edge they share).
+    pub fn closest_near(&self, p: [f64; 3], hint: usize) -> Option<Closest> {
+        self.closest_from(p, self.slot_of.get(hint).map(|&s| s as usize))
+    }
+
+    fn closest_from(&self, p: [f64; 3], start: Option<usize>) -> Option<Closest> {
         if self.tris.is_empty() {
             return None;
         }
@@ -390,6 +417,14 @@ impl Bvh {
         let mut best_slot = usize::MAX;
         let mut best_point = [0.0; 3];
         let mut best_d2 = f64::INFINITY;
+        if let Some(k) = start.filter(|&k| k < self.tris.len()) {
+            let q = closest_point_on_triangle(p, &self.tris[k]);
+            let d = sub(q, p);
+            let d2 = dot(d, d);
+            if d2.is_finite() {
+                (best_slot, best_point, best_d2) = (k, q, d2);
+            }
+        }
         let mut stack: Stack<(u32, f64)> = Stack::new((0, 0.0));
         while let Some((ni, dmin)) = stack.pop() {
             if dmin >= best_d2 {
@@ -480,6 +515,15 @@ impl Bvh {
         }
         false
     }
+}
+
+/// The inverse of a permutation of `0..n`.
+fn inverse(order: &[u32]) -> Vec<u32> {
+    let mut inv = vec![0; order.len()];
+    for (k, &t) in order.iter().enumerate() {
+        inv[t as usize] = k as u32;
+    }
+    inv
 }
 
 /// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
@@ -633,6 +677,22 @@ mod tests {
             assert!((c.distance_squared - brute(p, &all)).abs() < 1e-12);
         }
         assert!(Bvh::new(&[], &[]).closest([0.0; 3]).is_none());
+        // From any hint, near or far (or out of range), the closest point is the same.
+        for k in 0..300 {
+            let p = [rnd(), rnd(), rnd()];
+            let c = bvh.closest(p).unwrap();
+            for hint in [
+                c.triangle,
+                k * 7 % tris.len(),
+                (k + 1) * 13 % tris.len(),
+                usize::MAX,
+            ] {
+                let h = bvh.closest_near(p, hint).unwrap();
+                assert_eq!(h.distance_squared, c.distance_squared);
+                assert!(sub(h.point, c.point).iter().all(|x| x.abs() < 1e-12));
+            }
+        }
+        assert!(Bvh::new(&[], &[]).closest_near([0.0; 3], 0).is_none());
         for _ in 0..300 {
             let p = [rnd(), rnd(), rnd()];
             let d = brute(p, &all);

@@ -479,6 +479,9 @@ impl Repair {
                 c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
                 let mut h = 0.3 * mean_edge;
                 let mut cur = p;
+                // Candidates lie within a few steps of `cur`: their search starts from its
+                // closest triangle.
+                let mut cur_tri = here.triangle;
                 let mut steps = 0;
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
@@ -495,9 +498,11 @@ impl Repair {
                         let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
                         cands.push(add(cur, d));
                     }
-                    let mut step_best: Option<[f64; 3]> = None;
+                    let mut step_best: Option<([f64; 3], usize)> = None;
                     for cand in cands {
-                        let Some(q) = bvh.closest(cand) else { continue };
+                        let Some(q) = bvh.closest_near(cand, cur_tri) else {
+                            continue;
+                        };
                         if norm(sub(q.point, origin[v])) > reach[v] {
                             continue;
                         }
@@ -505,12 +510,13 @@ impl Repair {
                         let bound = smallest(&best_q) + 1e-3;
                         if beats(&quads.positions, v, bound, worst(&best_q)) {
                             local(&quads.positions, v, &mut best_q);
-                            step_best = Some(q.point);
+                            step_best = Some((q.point, q.triangle));
                         }
                     }
                     match step_best {
-                        Some(q) => {
+                        Some((q, t)) => {
                             cur = q;
+                            cur_tri = t;
                             quads.positions[v] = q;
                             if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                                 break;
