@@ -358,8 +358,8 @@ struct FieldArgs {
     #[arg(long, default_value = "clamped", value_name = "KIND")]
     laplacian: LaplacianKind,
     /// Cancel extremum-saddle pairs with persistence below EPS times the range of f.
-    /// Default: 0.01 for height, eigen, distance and file fields; 0 (off) for harmonic and
-    /// biharmonic.
+    /// Default: 0 (off) for harmonic fields; 0.01 for all others (biharmonic, height, eigen,
+    /// distance, file).
     #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
     persistence: Option<f64>,
     /// Extrema of harmonic/biharmonic fields when no --max/--min is given: `auto` (maximum

@@ -174,10 +174,18 @@ pub struct FieldConfig {
     pub persistence: Option<f64>,
 }
 
-/// Default persistence threshold: 0 (off) for harmonic and bi-harmonic fields, whose
-/// extrema are chosen; 1% for height, eigen, distance and user fields, which carry noise.
+/// Default persistence threshold: 0 (off) for harmonic fields, which have exactly their
+/// chosen extrema (the default Laplacian keeps the maximum principle); 1% for every other
+/// field: height, eigen, distance and user fields carry noise, and bi-harmonic fields have no
+/// maximum principle — they overshoot their constraints and grow extremum–saddle pairs a
+/// ten-millionth of the range apart (a generated genus-1 case, property seed 7478, had five
+/// such minima and failed as a degenerate field).
 pub fn default_persistence(kind: &FieldKind) -> f64 {
-    if kind.uses_extrema() { 0.0 } else { 0.01 }
+    if *kind == FieldKind::Harmonic {
+        0.0
+    } else {
+        0.01
+    }
 }
 
 /// Result of the field and topology stages.

@@ -562,6 +562,20 @@ fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
     }
 }
 
+/// Seeds 7304 and 7478 (hunt TOPCHART_SEED=7000, 800 cases): bi-harmonic fields, which have no
+/// maximum principle, overshoot their constraints and grow extremum–saddle pairs a
+/// ten-millionth of the range apart. 7478 (genus 1, five spurious minima, one at a constrained
+/// minimum's neighbour) failed as `the field is degenerate: critical points at vertex 4101 and
+/// vertex 4103 differ by 3.2e-8 of its range`; 7304 (genus 2, nine constraints) as `rhombus of
+/// saddle vertex 3402: contour too short for four corners`. Fixed by simplifying bi-harmonic
+/// fields by default like every field but the harmonic one (`pipeline::default_persistence`).
+#[test]
+fn seeds_7304_7478_biharmonic_overshoot_pairs() {
+    for seed in [7304, 7478] {
+        regression(seed);
+    }
+}
+
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
@@ -573,12 +587,18 @@ fn seeds_2051_2206_2286_paths_crowding_along_a_valley() {
 // (the suite asserts 90%). Hunt TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6):
 // 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
 // the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
-// two contours and the layout reports a degenerate field. Run them with `--ignored`.
+// two contours and the layout reports a degenerate field. Hunt TOPCHART_SEED=7000
+// TOPCHART_CASES=200 (800 cases, session 8, after the bi-harmonic simplification): 3 fail, all
+// continuations blocked by barriers (7129: height field, genus 4; 7470: eigen:2, genus 4; 7663:
+// eigen:3, genus 2, needles). Run them with `--ignored`.
 known_failure! {
     seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
     seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
+    seed_7129_height_continuation_blocked = 7129, "open: a continuation is blocked by barriers";
+    seed_7470_eigen_continuation_blocked = 7470, "open: a continuation is blocked by barriers";
+    seed_7663_eigen_continuation_blocked_among_needles = 7663, "open: a continuation is blocked by barriers";
 }
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
