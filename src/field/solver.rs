@@ -613,9 +613,14 @@ pub enum Precision {
     Mixed,
 }
 
-/// Unknowns from which [`Cholesky::factor`] uses [`Precision::Mixed`]: about 500 000 (a
-/// mesh of a million triangles), where the factor takes gigabytes.
-pub const MIXED_PRECISION_MIN: usize = 500_000;
+/// Unknowns from which [`Cholesky::factor`] uses [`Precision::Mixed`]: 1 500 000 (a mesh of
+/// three million triangles), where the `f64` factor of a mesh Laplacian passes a gigabyte (2.46
+/// GB at 3.1M vertices). Below it, harmonic fields factor the grounded Laplacian in `f64` beside
+/// the search for the extrema and solve by the capacitance method: on armadillo.obj subdivided
+/// to 933K vertices the field takes 3.8 s instead of 4.6–5.1 s with the mixed factor (which
+/// solves by iteration, too slow for several right-hand sides, so it waits for the extrema),
+/// peak 1.2 GB.
+pub const MIXED_PRECISION_MIN: usize = 1_500_000;
 
 /// Relative residual at which mixed-precision solves stop.
 const MIXED_TOLERANCE: f64 = 1e-14;
