@@ -635,15 +635,21 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let lopts = layout_options(largs)?;
     let input = pipeline::load(mesh, run.largest_component)?;
     let topo = pipeline::topology_of(&input, &cfg)?;
-    let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts)?;
+    let eps = cfg
+        .persistence
+        .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind));
+    let (topo, layout, used) = pipeline::layout_retrying(&input.mesh, topo, eps, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
     let params = pipeline::LayoutParameters::new(
         topo.field.name.clone(),
         fargs.laplacian_name(),
         &lopts,
-        cfg.persistence
-            .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind)),
-    );
+        eps,
+    )
+    .with_persistence_used(used);
+    if used != eps && !run.json {
+        println!("note: no valid layout at --persistence {eps}; built with persistence {used}");
+    }
     let total = t0.elapsed().as_secs_f64();
     pipeline::write_layout_outputs(out, &input.mesh, &topo, &layout, &params, total)?;
     let quads = layout
@@ -657,6 +663,8 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
             "charts": layout.charts.len(), "quads": quads, "octagons": octagons,
             "subdivided": layout.subdivision.is_some(),
             "d": layout.d,
+            "persistence": used,
+            "persistence_requested": eps,
             "refined_vertices": layout.mesh.vertex_count(),
             "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
                 "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
@@ -797,11 +805,15 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     // the input only: built on the other core while the (mostly sequential) chart stages run
     // (the field stage already keeps both cores busy).
     let input_tris = input.mesh.face_indices();
-    let (layout, input_bvh) = rayon::join(
-        || topchart::chart::build_layout(&input.mesh, &topo, &job.lopts),
+    let eps = job
+        .cfg
+        .persistence
+        .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind));
+    let (laid_out, input_bvh) = rayon::join(
+        || pipeline::layout_retrying(&input.mesh, topo, eps, &job.lopts),
         || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),
     );
-    let layout = layout?;
+    let (topo, layout, used_persistence) = laid_out?;
     progress.stage("quad mesh");
     let quad = topchart::quad::quadrangulate(&layout, &job.qopts)?;
     progress.stage("quality, Hausdorff distance and files");
@@ -817,10 +829,9 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         topo.field.name.clone(),
         job.laplacian.clone(),
         &job.lopts,
-        job.cfg
-            .persistence
-            .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind)),
-    );
+        eps,
+    )
+    .with_persistence_used(used_persistence);
     // The quality measures and the files are independent: side by side.
     let ((quality, hd, quality_s), written) = rayon::join(
         || {
@@ -904,6 +915,8 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         "subdivided": layout.subdivision.is_some(),
         "d": layout.d,
         "d_requested": job.lopts.d,
+        "persistence": used_persistence,
+        "persistence_requested": eps,
         "quads": quad.mesh.quads.len(),
         "vertices": quad.mesh.positions.len(),
         "edge_length": quad.edge_length,
@@ -957,6 +970,12 @@ fn print_remesh_summary(v: &serde_json::Value) {
         v["irregular_vertices"],
         f(&v["edge_length"])
     );
+    if v["persistence"] != v["persistence_requested"] {
+        println!(
+            "note: no valid layout at --persistence {}; built with persistence {}",
+            v["persistence_requested"], v["persistence"]
+        );
+    }
     if v["d"] != v["d_requested"] {
         println!(
             "note: no valid layout at --d {}; built with d = {:.3}",

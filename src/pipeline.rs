@@ -255,18 +255,35 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     );
     // A failed preparation is redone (and its error reported) after the constraints'.
     let field = compute_field_prepared(mesh, &opts, prep.ok().flatten())?;
-    let mut function = SimpleFunction::new(&field.values);
     let eps = cfg
         .persistence
         .unwrap_or_else(|| default_persistence(&cfg.field.kind));
-    let mut simplification = None;
+    let (function, simplification) = simplified(mesh, &field, eps);
+    let field_seconds = t0.elapsed().as_secs_f64();
+    topology_of_field(mesh, field, function, simplification, field_seconds)
+}
+
+/// The simple function of `field`, simplified at persistence `eps` (relative to its range;
+/// nothing for 0) keeping its constrained vertices, and the report of that.
+fn simplified(mesh: &TriMesh, field: &Field, eps: f64) -> (SimpleFunction, Option<SimplifyReport>) {
+    let function = SimpleFunction::new(&field.values);
     if eps > 0.0 {
         let keep: Vec<_> = field.constraints.iter().map(|c| c.0).collect();
         let (g, report) = simplify::simplify(mesh, &function, eps, &keep);
-        function = g;
-        simplification = Some(report);
+        (g, Some(report))
+    } else {
+        (function, None)
     }
-    let field_seconds = t0.elapsed().as_secs_f64();
+}
+
+/// Critical points and Reeb graph of the (simplified) `function` of `field`.
+fn topology_of_field(
+    mesh: &TriMesh,
+    field: Field,
+    function: SimpleFunction,
+    simplification: Option<SimplifyReport>,
+    field_seconds: f64,
+) -> Result<Topology, Error> {
     let t1 = Instant::now();
     // Independent: side by side.
     let (critical_points, reeb) = rayon::join(
@@ -284,6 +301,55 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
         field_seconds,
         reeb_seconds,
     })
+}
+
+/// Factors of the persistence threshold a layout is retried with, in order, when it fails on
+/// a simplified field. Cancelling an extremum–saddle pair fills the extremum's basin up to the
+/// saddle (module [`crate::topology::simplify`]): the plateau then drains through that one
+/// vertex, every flow path into it has to pass there, and a second path is blocked (property
+/// seeds 7129, 7470 and 7663, and eight.off with `--field height:y`, failed so at 1%; they
+/// succeed at 0.5% or 0.25%, with more charts).
+pub const PERSISTENCE_RETRIES: [f64; 2] = [0.5, 0.25];
+
+/// A layout of `topo` (simplified at persistence `eps`) with `opts` ([`build_layout`]); when
+/// it fails and the field was simplified, the field is simplified again at the smaller
+/// thresholds of [`PERSISTENCE_RETRIES`] (the field itself is not recomputed) and laid out
+/// again. Returns the topology and threshold the layout was built with; if every attempt
+/// fails, the first error.
+///
+/// [`build_layout`]: crate::chart::build_layout
+pub fn layout_retrying(
+    mesh: &TriMesh,
+    topo: Topology,
+    eps: f64,
+    opts: &crate::chart::LayoutOptions,
+) -> Result<(Topology, crate::chart::Layout, f64), Error> {
+    let first = match crate::chart::build_layout(mesh, &topo, opts) {
+        Ok(layout) => return Ok((topo, layout, eps)),
+        Err(e) => e,
+    };
+    if !(eps > 0.0) {
+        return Err(first.into());
+    }
+    for factor in PERSISTENCE_RETRIES {
+        let t0 = Instant::now();
+        let (function, simplification) = simplified(mesh, &topo.field, eps * factor);
+        let seconds = topo.field_seconds + t0.elapsed().as_secs_f64();
+        let Ok(again) =
+            topology_of_field(mesh, topo.field.clone(), function, simplification, seconds)
+        else {
+            continue;
+        };
+        match crate::chart::build_layout(mesh, &again, opts) {
+            Ok(layout) => return Ok((again, layout, eps * factor)),
+            Err(e) => {
+                if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                    eprintln!("layout at persistence {}: {e}", eps * factor);
+                }
+            }
+        }
+    }
+    Err(first.into())
 }
 
 /// Every result file the commands write besides pictures.
@@ -471,6 +537,10 @@ pub struct LayoutParameters {
     pub d: f64,
     /// Persistence threshold used.
     pub persistence: f64,
+    /// The threshold asked for, when the layout was built at a smaller one
+    /// ([`layout_retrying`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub persistence_requested: Option<f64>,
     /// What the layout did with caps of an odd number of corners (`pair` or `subdivide`).
     pub odd_caps: crate::chart::OddCaps,
 }
@@ -492,8 +562,19 @@ impl LayoutParameters {
             bins: opts.contours.bins,
             d: opts.d,
             persistence,
+            persistence_requested: None,
             odd_caps: opts.odd_caps,
         }
+    }
+
+    /// These parameters with the persistence threshold `used` (when it differs from the
+    /// asked one, that is kept as `persistence_requested`).
+    pub fn with_persistence_used(mut self, used: f64) -> Self {
+        if used != self.persistence {
+            self.persistence_requested = Some(self.persistence);
+            self.persistence = used;
+        }
+        self
     }
 }
 

@@ -387,3 +387,35 @@ fn torus_height_along_its_axis_is_reported_as_a_degenerate_field() {
         .unwrap();
     assert_ok(&ok, "torus.obj height:x");
 }
+
+/// eight.off with a height field across its plate (`height:y`): the holes' rims and two
+/// shallow dimples leave pairs just above the 1% simplification, whose filled basins drain
+/// through single vertices, and every rhombus size had a continuation blocked there. The layout
+/// is retried with the field simplified at 0.5% (`pipeline::PERSISTENCE_RETRIES`), passes the
+/// checker, and layout.json and the JSON summary record both thresholds.
+#[test]
+fn eight_height_across_its_plate_is_laid_out_at_a_smaller_persistence() {
+    let input = meshes_dir().join("eight.off");
+    let out = tempdir("eight-height-y").join("out");
+    let r = std::process::Command::new(bin())
+        .args([
+            "chart",
+            input.to_str().unwrap(),
+            "--field",
+            "height:y",
+            "--json",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_ok(&r, "eight.off height:y");
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["persistence_requested"], 0.01);
+    assert!(v["persistence"].as_f64().unwrap() < 0.01, "{v}");
+    layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("layout.json")).unwrap()).unwrap();
+    assert_eq!(json["parameters"]["persistence"], v["persistence"]);
+    assert_eq!(json["parameters"]["persistence_requested"], 0.01);
+}

@@ -189,22 +189,21 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     let fail = |stage: &str, e: String| format!("{stage}: {e}  [{what}]");
     let topo = topchart::pipeline::topology(&mesh, &case.cfg)
         .map_err(|e| fail("topology", e.to_string()))?;
-    let layout = topchart::chart::build_layout(&mesh, &topo, &case.layout)
-        .map_err(|e| fail("chart", e.to_string()))?;
+    let eps = case
+        .cfg
+        .persistence
+        .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind));
+    let (topo, layout, used_eps) =
+        topchart::pipeline::layout_retrying(&mesh, topo, eps, &case.layout)
+            .map_err(|e| fail("chart", e.to_string()))?;
     let qopts = topchart::quad::QuadOptions {
         density: topchart::quad::Density::Quads(case.quads),
         ..Default::default()
     };
     let quad =
         topchart::quad::quadrangulate(&layout, &qopts).map_err(|e| fail("quad", e.to_string()))?;
-    let params = LayoutParameters::new(
-        topo.field.name.clone(),
-        "clamped",
-        &case.layout,
-        case.cfg
-            .persistence
-            .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind)),
-    );
+    let params = LayoutParameters::new(topo.field.name.clone(), "clamped", &case.layout, eps)
+        .with_persistence_used(used_eps);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
     topchart::pipeline::write_quad_outputs(&out, &quad, &layout)
@@ -261,9 +260,24 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
             format!("layout.json records (d, d_requested) {recorded:?}, built with {expected:?}"),
         ));
     }
+    // And the persistence threshold it was built with, and the asked one when they differ.
+    let recorded = (
+        json["parameters"]["persistence"].as_f64(),
+        json["parameters"]["persistence_requested"].as_f64(),
+    );
+    let expected = (Some(used_eps), (used_eps != eps).then_some(eps));
+    if !(same(recorded.0, expected.0) && same(recorded.1, expected.1)) {
+        return Err(fail(
+            "layout check",
+            format!(
+                "layout.json records (persistence, persistence_requested) {recorded:?}, built \
+                 with {expected:?}"
+            ),
+        ));
+    }
     let _ = std::fs::remove_dir_all(dir);
     Ok(format!(
-        "{what} -> {} charts{}{}, {} quads, {} irregular, orientation agreement {:.4}",
+        "{what} -> {} charts{}{}{}, {} quads, {} irregular, orientation agreement {:.4}",
         lr.charts,
         if lr.unrefined.is_some() {
             " (subdivided)"
@@ -272,6 +286,11 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
         },
         if retried {
             format!(" (retried at d {})", layout.d)
+        } else {
+            String::new()
+        },
+        if used_eps != eps {
+            format!(" (retried at persistence {used_eps})")
         } else {
             String::new()
         },
@@ -576,6 +595,25 @@ fn seeds_7304_7478_biharmonic_overshoot_pairs() {
     }
 }
 
+/// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
+/// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
+/// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
+/// simplification had filled (a plateau that drains through one vertex: the first path through
+/// it takes the vertex, the next is blocked). Fixed by retrying the layout with the field
+/// simplified at smaller thresholds (`pipeline::PERSISTENCE_RETRIES`): 7663 succeeds at 0.5%,
+/// 7129 and 7470 at 0.25%; layout.json records both thresholds.
+#[test]
+fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
+    for seed in [7129u64, 7470, 7663] {
+        let dir = common::tempdir(&format!("property-persistence-{seed}"));
+        let summary = run_case(seed, &dir).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert!(
+            summary.contains("(retried at persistence "),
+            "seed {seed}: expected a retried persistence: {summary}"
+        );
+    }
+}
+
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
@@ -588,17 +626,14 @@ fn seeds_7304_7478_biharmonic_overshoot_pairs() {
 // 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
 // the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
 // two contours and the layout reports a degenerate field. Hunt TOPCHART_SEED=7000
-// TOPCHART_CASES=200 (800 cases, session 8, after the bi-harmonic simplification): 3 fail, all
-// continuations blocked by barriers (7129: height field, genus 4; 7470: eigen:2, genus 4; 7663:
-// eigen:3, genus 2, needles). Run them with `--ignored`.
+// TOPCHART_CASES=200 (800 cases, session 8): 5 failed; 7304 and 7478 were fixed by simplifying
+// bi-harmonic fields, 7129, 7470 and 7663 by the persistence retries (tests above). Run the
+// open ones with `--ignored`.
 known_failure! {
     seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
     seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
-    seed_7129_height_continuation_blocked = 7129, "open: a continuation is blocked by barriers";
-    seed_7470_eigen_continuation_blocked = 7470, "open: a continuation is blocked by barriers";
-    seed_7663_eigen_continuation_blocked_among_needles = 7663, "open: a continuation is blocked by barriers";
 }
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
