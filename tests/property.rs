@@ -627,13 +627,23 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
 // two contours and the layout reports a degenerate field. Hunt TOPCHART_SEED=7000
 // TOPCHART_CASES=200 (800 cases, session 8): 5 failed; 7304 and 7478 were fixed by simplifying
-// bi-harmonic fields, 7129, 7470 and 7663 by the persistence retries (tests above). Run the
-// open ones with `--ignored`.
+// bi-harmonic fields, 7129, 7470 and 7663 by the persistence retries (tests above). Hunt
+// TOPCHART_SEED=8000 TOPCHART_CASES=200 (800 cases, after those fixes; 4 cases laid out only
+// at a retried persistence): 2 fail. Seed 8684 (height field, genus 2): `quad: chart 56: map
+// onto its rectangle folds (823 flipped triangles) even with uniform weights` — the chart is a
+// disk (801 faces, one boundary loop, 4 corners on it), and a uniform Tutte map onto a convex
+// domain cannot fold, so every triangle flipped means the boundary was laid onto the rectangle
+// against the faces' orientation (not investigated further). Seed 8759 (harmonic, genus 4, six
+// constraints): two critical points 9e-7 of the range apart, reported as a degenerate field
+// (a harmonic field is not simplified, so the persistence retries do not apply). Run the open
+// ones with `--ignored`.
 known_failure! {
     seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
     seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
+    seed_8684_chart_map_mirrored = 8684, "open: a chart's map flips every triangle";
+    seed_8759_harmonic_critical_points_nearly_tied = 8759, "open: two critical points 9e-7 of the range apart";
 }
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
