@@ -595,6 +595,19 @@ fn seeds_7304_7478_biharmonic_overshoot_pairs() {
     }
 }
 
+/// Seeds 5221 and 5118 (hunt TOPCHART_SEED=5000), listed as open until session 8: 5221 (eigen:3)
+/// had a continuation blocked by barriers at every rhombus size and lays out at persistence
+/// 0.5% now (the retries below); 5118 (height field, genus 1, two arms) had 12.5% of its quads
+/// oriented against the input and now 1% (orientation agreement 0.990; it changed with this
+/// session's cap splits — chords snapping onto vertices, rings before the chords — not by a
+/// fix aimed at it).
+#[test]
+fn seeds_5118_5221_open_until_session_8() {
+    for seed in [5118, 5221] {
+        regression(seed);
+    }
+}
+
 /// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
 /// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
 /// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
@@ -619,11 +632,11 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 
 // Open: hunt TOPCHART_SEED=5000 TOPCHART_CASES=100 (400 cases, after the rhombus-size retries):
 // 3 fail with a clear error. Seed 5221: a continuation is blocked by barriers after 645 steps
-// at every retried size. Seed 5372: both separatrices of a saddle end so close on its contour
-// that the four rhombus corners snap onto fewer vertices at every size. Seed 5118: a height
-// field on a genus-1 mesh with two arms; 12.5% of the quads are oriented against the input
-// (the suite asserts 90%). Hunt TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6):
-// 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
+// at every retried size (passes since session 8). Seed 5372: both separatrices of a saddle end
+// so close on its contour that the four rhombus corners snap onto fewer vertices at every
+// size. Seed 5118: a height field on a genus-1 mesh with two arms; 12.5% of the quads are
+// oriented against the input (the suite asserts 90%; passes since session 8). Hunt
+// TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6): 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
 // the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
 // two contours and the layout reports a degenerate field. Hunt TOPCHART_SEED=7000
 // TOPCHART_CASES=200 (800 cases, session 8): 5 failed; 7304 and 7478 were fixed by simplifying
@@ -638,9 +651,7 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // (a harmonic field is not simplified, so the persistence retries do not apply). Run the open
 // ones with `--ignored`.
 known_failure! {
-    seed_5221_continuation_blocked_at_every_size = 5221, "open: a continuation is blocked by barriers";
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
-    seed_5118_quads_folded_against_the_input = 5118, "open: 12.5% of the quads oriented against the input";
     seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
     seed_8684_chart_map_mirrored = 8684, "open: a chart's map flips every triangle";
     seed_8759_harmonic_critical_points_nearly_tied = 8759, "open: two critical points 9e-7 of the range apart";
