@@ -643,17 +643,19 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // bi-harmonic fields, 7129, 7470 and 7663 by the persistence retries (tests above). Hunt
 // TOPCHART_SEED=8000 TOPCHART_CASES=200 (800 cases, after those fixes; 4 cases laid out only
 // at a retried persistence): 2 fail. Seed 8684 (height field, genus 2): `quad: chart 56: map
-// onto its rectangle folds (823 flipped triangles) even with uniform weights` — the chart is a
-// disk (801 faces, one boundary loop, 4 corners on it), and a uniform Tutte map onto a convex
-// domain cannot fold, so every triangle flipped means the boundary was laid onto the rectangle
-// against the faces' orientation (not investigated further). Seed 8759 (harmonic, genus 4, six
+// onto its rectangle folds (58 of its 823 triangles flipped or degenerate) even with uniform
+// weights` (the message reported the chart's 823 triangles as flipped until session 8). The
+// chart is a disk with 4 corners; the degenerate triangles' interior vertices sit 4e-16 from
+// the line of side 1 and are adjacent to side-1 vertices from t = 0.46 to 0.76 of it: a part of
+// the chart bounded on both flanks by side 1 (a thin peninsula, as it seems), into which the
+// uniform harmonic extension — valid in exact arithmetic — decays below double precision. Seed 8759 (harmonic, genus 4, six
 // constraints): two critical points 9e-7 of the range apart, reported as a degenerate field
 // (a harmonic field is not simplified, so the persistence retries do not apply). Run the open
 // ones with `--ignored`.
 known_failure! {
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
-    seed_8684_chart_map_mirrored = 8684, "open: a chart's map flips every triangle";
+    seed_8684_chart_peninsula_maps_onto_one_side = 8684, "open: a chart's peninsula maps onto one side's line";
     seed_8759_harmonic_critical_points_nearly_tied = 8759, "open: two critical points 9e-7 of the range apart";
 }
 

@@ -250,6 +250,7 @@ impl ChartMap {
             return Err(QuadError::Folded {
                 chart: self.chart,
                 flipped,
+                triangles: areas.len(),
             });
         }
         let mean = areas.iter().sum::<f64>() / areas.len().max(1) as f64;
@@ -563,8 +564,17 @@ pub fn map_chart(
             edges = weights(mesh, tris, &m.global, true);
             let (sv, sol) = solve(&edges, Some(&sv))?;
             if folds(&sol) {
-                let flipped = tris.len();
-                return Err(QuadError::Folded { chart, flipped });
+                // The triangles that fold or degenerate (the count, not the chart's size: it
+                // used to report every triangle of the chart).
+                let flipped = tris
+                    .iter()
+                    .filter(|t| !(signed_area(sol[t[0]], sol[t[1]], sol[t[2]]) > 0.0))
+                    .count();
+                return Err(QuadError::Folded {
+                    chart,
+                    flipped,
+                    triangles: tris.len(),
+                });
             }
             uv = sol;
             m.uniform_fallback = true;

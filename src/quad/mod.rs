@@ -110,13 +110,15 @@ pub enum QuadError {
     Layout(String),
     /// A chart could not be mapped bijectively onto its rectangle.
     #[error(
-        "chart {chart}: map onto its rectangle folds ({flipped} flipped triangles) even with uniform weights"
+        "chart {chart}: map onto its rectangle folds ({flipped} of its {triangles} triangles flipped or degenerate) even with uniform weights"
     )]
     Folded {
         /// The chart.
         chart: u32,
         /// Triangles with non-positive area in the map.
         flipped: usize,
+        /// The chart's triangles.
+        triangles: usize,
     },
     /// The requested density would make too many quads.
     #[error(
