@@ -635,9 +635,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let lopts = layout_options(largs)?;
     let input = pipeline::load(mesh, run.largest_component)?;
     let topo = pipeline::topology_of(&input, &cfg)?;
-    let eps = cfg
-        .persistence
-        .unwrap_or_else(|| pipeline::default_persistence(&cfg.field.kind));
+    let eps = cfg.persistence_or_default();
     let (topo, layout, used) = pipeline::layout_retrying(&input.mesh, topo, eps, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
     let params = pipeline::LayoutParameters::new(
@@ -805,10 +803,7 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     // the input only: built on the other core while the (mostly sequential) chart stages run
     // (the field stage already keeps both cores busy).
     let input_tris = input.mesh.face_indices();
-    let eps = job
-        .cfg
-        .persistence
-        .unwrap_or_else(|| pipeline::default_persistence(&job.cfg.field.kind));
+    let eps = job.cfg.persistence_or_default();
     let (laid_out, input_bvh) = rayon::join(
         || pipeline::layout_retrying(&input.mesh, topo, eps, &job.lopts),
         || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),

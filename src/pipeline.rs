@@ -174,6 +174,14 @@ pub struct FieldConfig {
     pub persistence: Option<f64>,
 }
 
+impl FieldConfig {
+    /// The persistence threshold in effect: the one given, else [`default_persistence`].
+    pub fn persistence_or_default(&self) -> f64 {
+        self.persistence
+            .unwrap_or_else(|| default_persistence(&self.field.kind))
+    }
+}
+
 /// Default persistence threshold: 0 (off) for harmonic fields, which have exactly their
 /// chosen extrema (the default Laplacian keeps the maximum principle); 1% for every other
 /// field: height, eigen, distance and user fields carry noise, and bi-harmonic fields have no
@@ -255,9 +263,7 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     );
     // A failed preparation is redone (and its error reported) after the constraints'.
     let field = compute_field_prepared(mesh, &opts, prep.ok().flatten())?;
-    let eps = cfg
-        .persistence
-        .unwrap_or_else(|| default_persistence(&cfg.field.kind));
+    let eps = cfg.persistence_or_default();
     let (function, simplification) = simplified(mesh, &field, eps);
     let field_seconds = t0.elapsed().as_secs_f64();
     topology_of_field(mesh, field, function, simplification, field_seconds)

@@ -189,10 +189,7 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     let fail = |stage: &str, e: String| format!("{stage}: {e}  [{what}]");
     let topo = topchart::pipeline::topology(&mesh, &case.cfg)
         .map_err(|e| fail("topology", e.to_string()))?;
-    let eps = case
-        .cfg
-        .persistence
-        .unwrap_or_else(|| topchart::pipeline::default_persistence(&case.cfg.field.kind));
+    let eps = case.cfg.persistence_or_default();
     let (topo, layout, used_eps) =
         topchart::pipeline::layout_retrying(&mesh, topo, eps, &case.layout)
             .map_err(|e| fail("chart", e.to_string()))?;

@@ -1764,8 +1764,9 @@ fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) ->
 }
 
 /// Splits every cap of `plans` (the half of cap `i` flipped when `flips[i]`) and extracts the
-/// charts. Also says, per cap, whether its half mattered (chords from the extremum were
-/// made: a ring of 6 or more corners, or spokes).
+/// charts, each ring radius tried with its chords from the extremum. Also says, per cap,
+/// whether its half mattered (chords from the extremum were made: a ring of 6 or more
+/// corners, or spokes).
 fn split_caps(
     mut b: Builder,
     plans: &[CapPlan],
@@ -1776,127 +1777,124 @@ fn split_caps(
     let mut flat_centers: HashSet<u32> = HashSet::new();
     let mut used = vec![false; plans.len()];
     for (i, plan) in plans.iter().enumerate() {
-        let CapPlan {
-            c,
-            center,
-            ref corners,
-            ..
-        } = *plan;
         let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
-        let n = corners.len();
-        // The ring split; where its straight chords do not fit (a cap whose corners leave a
-        // gap of half a turn as seen from the extremum, or no room for a ring point), the
-        // cap is split by spokes to every other corner instead.
-        // Ring radii are tried in turn (exact chords can pass too close to a vertex at one
-        // radius and not at another), so the split does not hinge on one placement.
-        let snapshot = b.clone();
-        let mut result = Err(fail("no ring radius tried"));
-        for (k, &rho) in RING_RADII.iter().enumerate() {
-            // Every change a split makes adds faces or curves: an attempt that failed before
-            // either left `b` as it was. After the last one the fallback restores `b` anyway.
-            let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            match split_cap_ring(&mut b, center, c, corners, rho).and_then(|r| {
-                r.map(|ring| split_cap_center(&mut b, center, c, &ring, odd))
-                    .transpose()
-            }) {
-                Ok(Some(())) => {
-                    result = Ok(());
-                    break;
-                }
-                Ok(None) => {
-                    // Decided by the corners alone: no other radius changes it.
-                    result = Err(fail(format!(
-                        "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
-                    )));
-                    break;
-                }
-                Err(e) => result = Err(e),
+        match ring_with_radii(&mut b, plan, Some(odd)) {
+            Ok(_) if plan.corners.len() == 4 => {
+                flat_centers.insert(plan.center.0);
             }
-            let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
-            if changed && k + 1 < RING_RADII.len() {
-                b = snapshot.clone();
-            }
-        }
-        match result {
-            Ok(()) => {
-                if n == 4 {
-                    flat_centers.insert(center.0);
-                } else {
-                    used[i] = true;
-                }
-            }
-            Err(e) => {
-                if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                    eprintln!("ring split fell back: {e}");
-                }
-                // Spokes to every other corner; when those to the chosen half fail (e.g. one
-                // grazes a contour vertex next to its corner), to the others; when both fail,
-                // the layout is refined instead (step 5).
+            Ok(_) => used[i] = true,
+            Err(snapshot) => {
                 used[i] = true;
-                b = snapshot.clone();
-                if let Err(e) = split_cap_spokes(&mut b, center, c, corners, odd) {
-                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                        eprintln!("spokes to the chosen half of the corners failed: {e}");
-                    }
-                    b = snapshot;
-                    if split_cap_spokes(&mut b, center, c, corners, !odd).is_err() {
-                        return Err(e);
-                    }
-                }
+                b = (*snapshot).clone();
+                split_by_spokes(&mut b, *snapshot, plan, odd)?;
             }
         }
     }
-    let t_removal_seconds = t1.elapsed().as_secs_f64();
+    let layout = charts_after_caps(b, plans, &flat_centers, chart_seconds, t1)?;
+    Ok((layout, used))
+}
 
-    // ---- Charts ----
+/// The ring split of one cap ([`split_cap_ring`]), ring radii tried in turn (exact chords can
+/// pass too close to a vertex at one radius and not at another, so the split does not hinge
+/// on one placement); with `centre`, each radius with its chords from the extremum to that
+/// half ([`split_cap_center`]). `Err` with the state before the cap (boxed; `b` is then left as
+/// the last attempt made it) when the corners leave a gap too wide for a ring, or no radius fits.
+fn ring_with_radii(
+    b: &mut Builder,
+    plan: &CapPlan,
+    centre: Option<bool>,
+) -> Result<RingCap, Box<Builder>> {
+    let (center, c, corners) = (plan.center, plan.c, &plan.corners);
+    let snapshot = b.clone();
+    for (k, &rho) in RING_RADII.iter().enumerate() {
+        // Every change a split makes adds faces or curves: an attempt that failed before
+        // either left `b` as it was.
+        let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
+        let attempt = split_cap_ring(b, center, c, corners, rho).and_then(|r| match (r, centre) {
+            (Some(ring), Some(odd)) => {
+                split_cap_center(b, center, c, &ring, odd).map(|()| Some(ring))
+            }
+            (r, _) => Ok(r),
+        });
+        match attempt {
+            Ok(Some(ring)) => return Ok(ring),
+            // Decided by the corners alone (nothing changed): no other radius changes it.
+            Ok(None) => {
+                debug_note(format_args!(
+                    "cap of vertex {center}: its corners leave a gap over {RING_MAX_GAP} rad"
+                ));
+                break;
+            }
+            Err(e) => debug_note(format_args!("ring at radius {rho}: {e}")),
+        }
+        let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
+        if changed && k + 1 < RING_RADII.len() {
+            *b = snapshot.clone();
+        }
+    }
+    Err(Box::new(snapshot))
+}
+
+/// Splits a cap by spokes to every other corner (from the second when `odd`); when those to
+/// that half fail (e.g. one grazes a contour vertex next to its corner), from `snapshot` (the
+/// state before the cap, which `b` holds on entry) to the others. The first error when both
+/// fail (the caller then splits again or refines the layout).
+fn split_by_spokes(
+    b: &mut Builder,
+    snapshot: Builder,
+    plan: &CapPlan,
+    odd: bool,
+) -> Result<(), LayoutError> {
+    let (center, c, corners) = (plan.center, plan.c, &plan.corners);
+    if let Err(e) = split_cap_spokes(b, center, c, corners, odd) {
+        debug_note(format_args!(
+            "spokes to the chosen half of the corners failed: {e}"
+        ));
+        *b = snapshot;
+        if split_cap_spokes(b, center, c, corners, !odd).is_err() {
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
+/// The charts once every cap is split (`flat`: the centres of caps left as one quad, which are
+/// no chart corners).
+fn charts_after_caps(
+    b: Builder,
+    plans: &[CapPlan],
+    flat: &HashSet<u32>,
+    chart_seconds: f64,
+    t1: std::time::Instant,
+) -> Result<Layout, LayoutError> {
+    let t_removal_seconds = t1.elapsed().as_secs_f64();
     let centers: HashSet<u32> = plans
         .iter()
         .map(|p| p.center.0)
-        .filter(|v| !flat_centers.contains(v))
+        .filter(|v| !flat.contains(v))
         .collect();
-    let layout = extract_charts(
+    extract_charts(
         b.mesh,
         &b.curves,
         &centers,
         chart_seconds,
         t_removal_seconds,
-    )?;
-    Ok((layout, used))
+    )
 }
 
-/// The rings of every cap ([`split_cap_ring`], each ring radius in turn), which do not
-/// depend on the chord halves; `None` for a cap to be split by spokes (its corners leave a
-/// gap too wide for a ring, or no radius fitted one).
+/// The rings of every cap ([`ring_with_radii`] without the chords from the extremum), which
+/// do not depend on the chord halves; `None` for a cap to be split by spokes (its corners
+/// leave a gap too wide for a ring, or no radius fitted one).
 fn ring_caps(mut b: Builder, plans: &[CapPlan]) -> (Builder, Vec<Option<RingCap>>) {
     let mut rings = Vec::with_capacity(plans.len());
     for plan in plans {
-        let (center, c, corners) = (plan.center, plan.c, &plan.corners);
-        let snapshot = b.clone();
-        let mut ringed = None;
-        for (k, &rho) in RING_RADII.iter().enumerate() {
-            let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-            match split_cap_ring(&mut b, center, c, corners, rho) {
-                Ok(Some(r)) => {
-                    ringed = Some(r);
-                    break;
-                }
-                // Decided by the corners alone, nothing changed.
-                Ok(None) => break,
-                Err(e) => {
-                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                        eprintln!("ring at radius {rho}: {e}");
-                    }
-                }
+        rings.push(match ring_with_radii(&mut b, plan, None) {
+            Ok(ring) => Some(ring),
+            Err(snapshot) => {
+                b = *snapshot;
+                None
             }
-            let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
-            if changed && k + 1 < RING_RADII.len() {
-                b = snapshot.clone();
-            }
-        }
-        if ringed.is_none() {
-            b = snapshot;
-        }
-        rings.push(ringed);
+        });
     }
     (b, rings)
 }
@@ -1916,46 +1914,23 @@ fn finish_caps(
     let mut used = vec![false; plans.len()];
     let mut flat_centers: HashSet<u32> = HashSet::new();
     for (i, (plan, ringed)) in plans.iter().zip(rings).enumerate() {
-        let (center, c, corners) = (plan.center, plan.c, &plan.corners);
         let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
         match ringed {
-            Some(_) if corners.len() == 4 => {
-                flat_centers.insert(center.0);
+            Some(_) if plan.corners.len() == 4 => {
+                flat_centers.insert(plan.center.0);
             }
             Some(r) => {
                 used[i] = true;
-                split_cap_center(&mut b, center, c, r, odd)?;
+                split_cap_center(&mut b, plan.center, plan.c, r, odd)?;
             }
             None => {
-                // Spokes to every other corner; when those to the chosen half fail, to the
-                // others; when both fail, the caller splits the caps again from before them.
                 used[i] = true;
                 let snapshot = b.clone();
-                if let Err(e) = split_cap_spokes(&mut b, center, c, corners, odd) {
-                    if std::env::var_os("TOPCHART_DEBUG").is_some() {
-                        eprintln!("spokes to the chosen half of the corners failed: {e}");
-                    }
-                    b = snapshot;
-                    if split_cap_spokes(&mut b, center, c, corners, !odd).is_err() {
-                        return Err(e);
-                    }
-                }
+                split_by_spokes(&mut b, snapshot, plan, odd)?;
             }
         }
     }
-    let t_removal_seconds = t1.elapsed().as_secs_f64();
-    let centers: HashSet<u32> = plans
-        .iter()
-        .map(|p| p.center.0)
-        .filter(|v| !flat_centers.contains(v))
-        .collect();
-    let layout = extract_charts(
-        b.mesh,
-        &b.curves,
-        &centers,
-        chart_seconds,
-        t_removal_seconds,
-    )?;
+    let layout = charts_after_caps(b, plans, &flat_centers, chart_seconds, t1)?;
     Ok((layout, used))
 }
 

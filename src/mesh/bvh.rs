@@ -271,6 +271,21 @@ impl<'a> Prepared<'a> {
 }
 
 impl Bvh {
+    /// The hierarchy of `nodes` over the triangles `tris` in leaf-slot order (`order`: the
+    /// triangle at every slot), with the inverse of `order`.
+    fn from_parts(nodes: Vec<Node>, order: Vec<u32>, tris: Vec<[[f64; 3]; 3]>) -> Self {
+        let mut slot_of = vec![0; order.len()];
+        for (k, &t) in order.iter().enumerate() {
+            slot_of[t as usize] = k as u32;
+        }
+        Self {
+            nodes,
+            order,
+            tris,
+            slot_of,
+        }
+    }
+
     /// Builds the hierarchy over triangles given by vertex positions and index triples.
     /// Triangles with an index out of range are skipped.
     pub fn new(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Self {
@@ -299,13 +314,7 @@ impl Bvh {
         root[0] = ctx.build(&mut order, 0, rest, 1);
         // Store the triangles in leaf order (the same triangles, read contiguously).
         let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
-        let slot_of = inverse(&order);
-        Self {
-            nodes,
-            order,
-            tris,
-            slot_of,
-        }
+        Self::from_parts(nodes, order, tris)
     }
 
     /// The original sequential build (the reference [`Bvh::new`] must equal).
@@ -374,13 +383,7 @@ impl Bvh {
             stack.push((left + 1, mid, e));
         }
         let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
-        let slot_of = inverse(&order);
-        Self {
-            nodes,
-            order,
-            tris,
-            slot_of,
-        }
+        Self::from_parts(nodes, order, tris)
     }
 
     /// Number of triangles.
@@ -515,15 +518,6 @@ impl Bvh {
         }
         false
     }
-}
-
-/// The inverse of a permutation of `0..n`.
-fn inverse(order: &[u32]) -> Vec<u32> {
-    let mut inv = vec![0; order.len()];
-    for (k, &t) in order.iter().enumerate() {
-        inv[t as usize] = k as u32;
-    }
-    inv
 }
 
 /// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
