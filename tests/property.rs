@@ -605,6 +605,19 @@ fn seeds_5118_5221_open_until_session_8() {
     }
 }
 
+/// Seeds 6007 (height field, genus 2: the saddles of its two handles 1.2e-6 of the range
+/// apart, open since session 6) and 8759 (harmonic, genus 4, six constraints: two saddles 9e-7
+/// apart, session 8): the band between the two saddles' levels was too thin for two contours,
+/// contours and flow paths crowded into one input triangle (`embedding made a near-degenerate
+/// triangle`) at every rhombus size, and the layout reported a degenerate field. Arcs below
+/// 1e-5 of the range are now lifted like tied ones (`topology::unfold::FLAT_ARC`).
+#[test]
+fn seeds_6007_8759_nearly_tied_saddles() {
+    for seed in [6007, 8759] {
+        regression(seed);
+    }
+}
+
 /// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
 /// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
 /// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
@@ -633,9 +646,8 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // so close on its contour that the four rhombus corners snap onto fewer vertices at every
 // size. Seed 5118: a height field on a genus-1 mesh with two arms; 12.5% of the quads are
 // oriented against the input (the suite asserts 90%; passes since session 8). Hunt
-// TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6): 1 fails. Seed 6007: a height field on a genus-2 mesh whose two handles' saddles lie 1.2e-6 of
-// the range apart (kept by the 1% simplification); the Reeb arc between them is too thin for
-// two contours and the layout reports a degenerate field. Hunt TOPCHART_SEED=7000
+// TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6): 1 failed, seed 6007 (passes
+// since session 9, test above). Hunt TOPCHART_SEED=7000
 // TOPCHART_CASES=200 (800 cases, session 8): 5 failed; 7304 and 7478 were fixed by simplifying
 // bi-harmonic fields, 7129, 7470 and 7663 by the persistence retries (tests above). Hunt
 // TOPCHART_SEED=8000 TOPCHART_CASES=200 (800 cases, after those fixes; 4 cases laid out only
@@ -645,15 +657,12 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // chart is a disk with 4 corners; the degenerate triangles' interior vertices sit 4e-16 from
 // the line of side 1 and are adjacent to side-1 vertices from t = 0.46 to 0.76 of it: a part of
 // the chart bounded on both flanks by side 1 (a thin peninsula, as it seems), into which the
-// uniform harmonic extension — valid in exact arithmetic — decays below double precision. Seed 8759 (harmonic, genus 4, six
-// constraints): two critical points 9e-7 of the range apart, reported as a degenerate field
-// (a harmonic field is not simplified, so the persistence retries do not apply). Run the open
-// ones with `--ignored`.
+// uniform harmonic extension — valid in exact arithmetic — decays below double precision. Seed
+// 8759 (harmonic, genus 4) passes since session 9 (test above). Run the open ones with
+// `--ignored`.
 known_failure! {
     seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
-    seed_6007_height_field_saddles_nearly_tied = 6007, "open: two saddles 1.2e-6 of the range apart";
     seed_8684_chart_peninsula_maps_onto_one_side = 8684, "open: a chart's peninsula maps onto one side's line";
-    seed_8759_harmonic_critical_points_nearly_tied = 8759, "open: two critical points 9e-7 of the range apart";
 }
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a

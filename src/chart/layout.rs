@@ -629,10 +629,57 @@ pub fn build_layout(
     } else {
         (mesh, topo)
     };
-    // A flow path that cannot be traced or embedded at the asked rhombus size (paths crowded
-    // into one corridor, blocked by barriers, or a sliver) usually can at another: the paper's
-    // `d` sets the distance between adjacent flow paths. Retry a few other sizes before
-    // giving up; the layout records the size it was built with.
+    let first = match at_every_size(mesh, topo, opts, t0) {
+        Ok(l) => return Ok(l),
+        Err(e) => e,
+    };
+    let Some((a, b, gap)) = degenerate_field(topo)
+        .filter(|_| matches!(first, LayoutError::Trace(_) | LayoutError::Failed(_)))
+    else {
+        return Err(first);
+    };
+    // Two critical points nearly tied (not within the round-off `flat_arcs` lifts, but too
+    // close for two contours between their levels, e.g. the saddles of two handles 1e-6 of
+    // the range apart): lift the arcs that low as flat ones are and try again before
+    // reporting the field as degenerate. Layouts that succeed are never changed by this.
+    if let Ok((function, reeb)) =
+        crate::topology::unfold::lift_arcs_below(mesh, &topo.function.values, DEGENERATE_GAP)
+        && function.values != topo.function.values
+    {
+        let critical_points = crate::topology::critical::critical_points(mesh, &function);
+        let lifted = Topology {
+            field: topo.field.clone(),
+            function,
+            simplification: topo.simplification.clone(),
+            critical_points,
+            reeb,
+            field_seconds: topo.field_seconds,
+            reeb_seconds: topo.reeb_seconds,
+        };
+        match at_every_size(mesh, &lifted, opts, t0) {
+            Ok(l) => {
+                debug_note(format_args!(
+                    "layout failed ({first}); built after lifting arcs below {DEGENERATE_GAP} of the range"
+                ));
+                return Ok(l);
+            }
+            Err(e) => debug_note(format_args!("after lifting nearly flat arcs: {e}")),
+        }
+    }
+    Err(LayoutError::DegenerateField { a, b, gap })
+}
+
+/// [`build_unfolded`] at the asked rhombus size, then at the [`D_RETRIES`] sizes: a flow path
+/// that cannot be traced or embedded at one size (paths crowded into one corridor, blocked by
+/// barriers, or a sliver) usually can at another — the paper's `d` sets the distance between
+/// adjacent flow paths. The layout records the size it was built with; the error is the one
+/// at the asked size.
+fn at_every_size(
+    mesh: &TriMesh,
+    topo: &Topology,
+    opts: &LayoutOptions,
+    t0: std::time::Instant,
+) -> Result<Layout, LayoutError> {
     let at = |o: &LayoutOptions| {
         build_unfolded(mesh, topo, o, t0).map(|mut l| {
             l.d = o.d;
@@ -662,17 +709,13 @@ pub fn build_layout(
             Err(e) => debug_note(format_args!("retry with d = {}: {e}", o.d)),
         }
     }
-    Err(
-        degenerate_field(topo).map_or(first, |(a, b, gap)| LayoutError::DegenerateField {
-            a,
-            b,
-            gap,
-        }),
-    )
+    Err(first)
 }
 
 /// Relative gap (of the function's range) below which two critical points joined by a Reeb
 /// arc make the function degenerate for the layout ([`LayoutError::DegenerateField`]).
+/// Before reporting it, [`build_layout`] lifts the arcs this low
+/// ([`crate::topology::unfold::lift_arcs_below`]) and tries again.
 pub const DEGENERATE_GAP: f64 = 1e-5;
 
 /// The two ends of the Reeb arc of smallest value gap, when that gap is below

@@ -104,12 +104,18 @@ pub const FLAT_ARC: f64 = 1e-9;
 /// The Reeb arcs (as `(lower, upper)` critical vertices) whose height is below
 /// [`FLAT_ARC`] times the range of `f`.
 pub fn flat_arcs(reeb: &super::ReebGraph, f: &[f64]) -> Vec<(VertexId, VertexId)> {
+    arcs_below(reeb, f, FLAT_ARC)
+}
+
+/// The Reeb arcs (as `(lower, upper)` critical vertices) whose height is below `relative`
+/// times the range of `f`.
+pub fn arcs_below(reeb: &super::ReebGraph, f: &[f64], relative: f64) -> Vec<(VertexId, VertexId)> {
     let (lo, hi) = f
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         });
-    let tol = FLAT_ARC * (hi - lo);
+    let tol = relative * (hi - lo);
     reeb.arcs
         .iter()
         .filter(|a| a.lower != a.upper)
@@ -166,10 +172,23 @@ pub fn lift_flat_arcs(
     mesh: &TriMesh,
     values: &[f64],
 ) -> Result<(crate::field::SimpleFunction, super::ReebGraph), super::ReebError> {
+    lift_arcs_below(mesh, values, FLAT_ARC)
+}
+
+/// [`lift_flat_arcs`] for the arcs below `relative` times the range instead of
+/// [`FLAT_ARC`]. The layout uses it as a last resort with a larger tolerance: two saddles of
+/// different handles 1e-6 of the range apart (not tied, but leaving a band between their
+/// levels too thin for two contours) are lifted to about half an edge's change of `f`
+/// apart when their neighbours allow it.
+pub fn lift_arcs_below(
+    mesh: &TriMesh,
+    values: &[f64],
+    relative: f64,
+) -> Result<(crate::field::SimpleFunction, super::ReebGraph), super::ReebError> {
     let mut function = crate::field::SimpleFunction::new(values);
     let mut reeb = super::ReebGraph::compute(mesh, &function)?;
     for _ in 0..FLAT_ROUNDS {
-        let flat = flat_arcs(&reeb, &function.values);
+        let flat = arcs_below(&reeb, &function.values, relative);
         if flat.is_empty() {
             break;
         }
