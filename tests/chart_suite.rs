@@ -419,3 +419,28 @@ fn eight_height_across_its_plate_is_laid_out_at_a_smaller_persistence() {
     assert_eq!(json["parameters"]["persistence"], v["persistence"]);
     assert_eq!(json["parameters"]["persistence_requested"], 0.01);
 }
+
+/// horse.ply with a height field along its legs (`height:y`), open until session 9: at 1%
+/// a continuation was blocked in a filled basin at every rhombus size; at the retried 0.5% and
+/// 0.25% both separatrices of saddle 15102 ran down one valley and ended 1.2e-3 of the contour
+/// apart, too close for the two rhombus corners between them ("contour too short for four
+/// corners"). The second end is moved a few edges away when no rhombus fits
+/// (`chart::layout::WIDENED_ENDS`); the layout passes the checker.
+#[test]
+fn horse_height_along_its_legs_has_room_for_every_rhombus() {
+    let input = meshes_dir().join("horse.ply");
+    let out = tempdir("horse-height-y").join("out");
+    let r = std::process::Command::new(bin())
+        .args([
+            "chart",
+            input.to_str().unwrap(),
+            "--field",
+            "height:y",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_ok(&r, "horse.ply height:y");
+    layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
+}

@@ -618,6 +618,19 @@ fn seeds_6007_8759_nearly_tied_saddles() {
     }
 }
 
+/// Seeds 5372 (open since session 5), 9244 (height, genus 3) and 9560 (harmonic, genus 2),
+/// hunts TOPCHART_SEED=5000 and 9000: `rhombus of saddle …: contour too short for four
+/// corners` at every rhombus size — both separatrices of a saddle ran down one valley of the
+/// PL field, the second, retraced beside the first, ended 4e-4 of the contour from it (9560),
+/// leaving no room for the two corners between the ends. When no rhombus fits at all, the
+/// second end is now moved 1, 2 or 4 mean edges from the first (`WIDENED_ENDS`).
+#[test]
+fn seeds_5372_9244_9560_separatrix_ends_too_close_for_a_rhombus() {
+    for seed in [5372, 9244, 9560] {
+        regression(seed);
+    }
+}
+
 /// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
 /// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
 /// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
@@ -644,7 +657,7 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // 3 fail with a clear error. Seed 5221: a continuation is blocked by barriers after 645 steps
 // at every retried size (passes since session 8). Seed 5372: both separatrices of a saddle end
 // so close on its contour that the four rhombus corners snap onto fewer vertices at every
-// size. Seed 5118: a height field on a genus-1 mesh with two arms; 12.5% of the quads are
+// size (passes since session 9). Seed 5118: a height field on a genus-1 mesh with two arms; 12.5% of the quads are
 // oriented against the input (the suite asserts 90%; passes since session 8). Hunt
 // TOPCHART_SEED=6000 TOPCHART_CASES=50 (200 cases, session 6): 1 failed, seed 6007 (passes
 // since session 9, test above). Hunt TOPCHART_SEED=7000
@@ -661,7 +674,6 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // 8759 (harmonic, genus 4) passes since session 9 (test above). Run the open ones with
 // `--ignored`.
 known_failure! {
-    seed_5372_separatrix_ends_closer_than_a_rhombus = 5372, "open: contour too short for four corners";
     seed_8684_chart_peninsula_maps_onto_one_side = 8684, "open: a chart's peninsula maps onto one side's line";
 }
 

@@ -979,7 +979,30 @@ fn build_unfolded(
         let mut first: Option<(Builder, [VertexId; 4], [VertexId; 4])> = None;
         let mut first_err: Option<LayoutError> = None;
         let mut chosen: Option<([VertexId; 4], [VertexId; 4])> = None;
-        for (attempt, &(scale, through)) in RHOMBUS_ATTEMPTS.iter().enumerate() {
+        // Separatrix ends closer than a few edges (both separatrices run down one valley of
+        // the PL field, the second retraced beside the first) may leave no room for the two
+        // corners between them at any size: then, and only if no rhombus could be built at
+        // all, the second end is moved away from the first, on its side, to
+        // `WIDENED_ENDS` mean edges (the corners' sides are traced from the corners, so the
+        // ends only place them; a rhombus whose sides end wrongly fails its chart check).
+        let ahead = (p2 - p1).rem_euclid(len) < 0.5 * len;
+        let widened = WIDENED_ENDS
+            .iter()
+            .map(|&k| k * mean_edge)
+            .filter(|&g| g > gap && g < 0.25 * len)
+            .map(|g| {
+                let q = if ahead { p1 + g } else { p1 - g };
+                (q.rem_euclid(len), g)
+            });
+        let end_choices: Vec<(f64, f64)> = std::iter::once((p2, gap)).chain(widened).collect();
+        let attempts = end_choices
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &e)| RHOMBUS_ATTEMPTS.iter().map(move |&a| (i, e, a)));
+        for (attempt, (widening, (p2, gap), (scale, through))) in attempts.enumerate() {
+            if widening > 0 && (chosen.is_some() || first.is_some()) {
+                break;
+            }
             if attempt > 0 {
                 b = snapshot.clone();
             }
@@ -2008,6 +2031,10 @@ const RHOMBUS_ATTEMPTS: [(f64, bool); 6] = [
     (0.5, true),
     (1.4, true),
 ];
+
+/// Distances (in mean edges) the second separatrix end is moved to from the first, in
+/// order, when the ends lie closer and no rhombus fits between them at any size.
+const WIDENED_ENDS: [f64; 3] = [1.0, 2.0, 4.0];
 
 /// Where a saddle's rhombus goes.
 #[derive(Clone, Copy)]
