@@ -344,7 +344,13 @@ pub fn stage_times(layout: &topchart::chart::Layout, stretch: usize) -> Vec<(&'s
     ] {
         let mut c = m.clone();
         let t = Instant::now();
-        topchart::quad::smooth::untangle_with(&mut c, &prep.mesh, &prep.faces, metric);
+        topchart::quad::smooth::untangle_with(
+            &mut c,
+            &prep.mesh,
+            &prep.faces,
+            metric,
+            topchart::quad::smooth::Acceptance::RaiseSmallest,
+        );
         out.push((name, t.elapsed().as_secs_f64()));
     }
     let t = Instant::now();

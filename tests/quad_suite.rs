@@ -92,6 +92,30 @@ fn remesh_every_good_mesh_passes_the_quad_checker() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// Regression: at 6000 quads (twice the default) the repair left 13 inverted quads on
+/// twirl.off and 11 on kitten (session 8): raising the smallest quality around a vertex
+/// could invert a good quad (kitten quad 5940: scaled Jacobian 0.998 before the repair,
+/// -0.131 after) to raise a worse one. One of the two repair sequences now never inverts a
+/// quad, and the result with the fewest inverted quads is kept: 3 and 1 (the aim is 0; these
+/// bounds catch a return of the old behaviour).
+#[test]
+fn repair_at_twice_the_default_density_leaves_few_inverted_quads() {
+    let dir = tempdir("remesh-6000");
+    for (mesh, most) in [("twirl.off", 3), ("kitten.nf20k.off", 1)] {
+        let input = meshes_dir().join(mesh);
+        let out = dir.join(mesh);
+        let r = remesh(input.to_str().unwrap(), &out, &["--quads", "6000"]);
+        assert_ok(&r, mesh);
+        let obj = quad_check::read_quad_obj(&out.join("quads.obj")).unwrap();
+        let inverted = quad_check::inverted_quads(&obj);
+        println!(
+            "{mesh} --quads 6000: {inverted} inverted of {}",
+            obj.f.len()
+        );
+        assert!(inverted <= most, "{mesh}: {inverted} inverted quads");
+    }
+}
+
 #[test]
 fn quads_option_lands_within_ten_percent_on_horse() {
     let dir = tempdir("remesh-n");

@@ -150,41 +150,75 @@ pub enum RepairMetric {
     OwnNormal,
 }
 
+/// Which moves [`untangle_with`] accepts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Acceptance {
+    /// Moves that raise the smallest quality of the vertex's quads (by more than 1e-3).
+    RaiseSmallest,
+    /// Moves that lower the number of inverted quads (quality < 0) around the vertex, or keep
+    /// it and raise the smallest quality; never one that inverts a quad.
+    FewerInverted,
+}
+
 /// Repairs poorly shaped quads with [`untangle_with`]: under each [`RepairMetric`], and under
-/// each followed by the other, keeping the result with the largest smallest scaled Jacobian
-/// (against the quads' own normals, as reported; ties keep the earlier). Neither metric wins
-/// everywhere: the strict one refuses moves the other needs on gently curved parts, the
-/// other one can be too lenient where a quad spans a fold. Returns the number of vertices
-/// moved.
+/// each followed by the other, raising the smallest quality around each vertex
+/// ([`Acceptance::RaiseSmallest`]); keeps the result with the fewest inverted quads (scaled
+/// Jacobian ≤ 0 against their own normals, as reported) and then the largest smallest scaled
+/// Jacobian (ties keep the earlier). Neither metric wins everywhere: the strict one refuses
+/// moves the other needs on gently curved parts, the other one can be too lenient where a
+/// quad spans a fold. Raising the smallest quality may invert a good quad to raise a worse
+/// one; when inverted quads are left, both sequences are run again from the chart maps' grid
+/// under [`Acceptance::FewerInverted`], which never does, and their results compete too (at
+/// 6000 quads twirl.off kept 13 inverted quads and kitten 11 without them; 3 and 1 with).
+/// Returns the number of vertices moved.
 pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
     let Some(ctx) = Repair::new(quads, surface, chart_faces) else {
         return 0;
     };
     let raw = quads.clone();
     // The two sequences are independent: run them side by side.
-    let sequence = |first: RepairMetric, second: RepairMetric| {
+    let sequence = |first: RepairMetric, second: RepairMetric, rule: Acceptance| {
         let mut m = raw.clone();
-        ctx.run(&mut m, first);
+        ctx.run(&mut m, first, rule);
         let one = m.clone();
-        ctx.run(&mut m, second);
+        ctx.run(&mut m, second, rule);
         [one, m]
     };
-    let (a, b) = rayon::join(
-        || sequence(RepairMetric::Reference, RepairMetric::OwnNormal),
-        || sequence(RepairMetric::OwnNormal, RepairMetric::Reference),
-    );
-    let mut best: Option<(f64, QuadMesh)> = None;
-    for m in a.into_iter().chain(b) {
-        let sj = min_scaled_jacobian(&m);
-        if best.as_ref().is_none_or(|(b, _)| sj > *b) {
-            best = Some((sj, m));
+    let both = |rule: Acceptance| {
+        let (a, b) = rayon::join(
+            || sequence(RepairMetric::Reference, RepairMetric::OwnNormal, rule),
+            || sequence(RepairMetric::OwnNormal, RepairMetric::Reference, rule),
+        );
+        a.into_iter().chain(b)
+    };
+    let mut best: Option<((usize, f64), QuadMesh)> = None;
+    let keep_best = |best: &mut Option<((usize, f64), QuadMesh)>, m: QuadMesh| {
+        let key = (inverted_quads(&m), min_scaled_jacobian(&m));
+        if best
+            .as_ref()
+            .is_none_or(|(b, _)| key.0 < b.0 || (key.0 == b.0 && key.1 > b.1))
+        {
+            *best = Some((key, m));
         }
+    };
+    both(Acceptance::RaiseSmallest).for_each(|m| keep_best(&mut best, m));
+    if best.as_ref().is_some_and(|((inv, _), _)| *inv > 0) {
+        both(Acceptance::FewerInverted).for_each(|m| keep_best(&mut best, m));
     }
     if let Some((_, m)) = best {
         *quads = m;
     }
     (0..raw.positions.len())
         .filter(|&v| raw.positions[v] != quads.positions[v])
+        .count()
+}
+
+/// Quads of a quad mesh whose [`quad_min_scaled_jacobian`] is at most 0.
+pub fn inverted_quads(quads: &QuadMesh) -> usize {
+    quads
+        .quads
+        .iter()
+        .filter(|q| quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])) <= 0.0)
         .count()
 }
 
@@ -200,8 +234,10 @@ pub fn min_scaled_jacobian(quads: &QuadMesh) -> f64 {
 /// Repairs poorly shaped quads: every non-corner vertex of a quad whose quality (`metric`)
 /// is below [`GOOD_JACOBIAN`] is moved, on the surface, to the best of a few candidate
 /// positions (the neighbours' mean, and steps along eight tangent directions, shrinking when
-/// nothing helps) if that raises the smallest quality of its quads (so the smallest quality
-/// of the whole mesh never falls). Only vertices of poor quads move, so the grid of the
+/// nothing helps) if `rule` accepts it: with [`Acceptance::RaiseSmallest`] if that raises the
+/// smallest quality of its quads (so the smallest quality of the whole mesh never falls),
+/// with [`Acceptance::FewerInverted`] also if it lowers the number of inverted ones (so that
+/// number never rises). Only vertices of poor quads move, so the grid of the
 /// chart maps is kept wherever it is good; no vertex strays further from its grid position
 /// than 3 times its shortest incident edge or half its mean one. Returns the number of
 /// vertices moved.
@@ -213,9 +249,10 @@ pub fn untangle_with(
     surface: &TriMesh,
     chart_faces: &[Vec<FaceId>],
     metric: RepairMetric,
+    rule: Acceptance,
 ) -> usize {
     match Repair::new(quads, surface, chart_faces) {
-        Some(ctx) => ctx.run(quads, metric),
+        Some(ctx) => ctx.run(quads, metric, rule),
         None => 0,
     }
 }
@@ -335,7 +372,8 @@ impl Repair {
     }
 
     /// One repair run under `metric`; returns the number of vertices moved.
-    fn run(&self, quads: &mut QuadMesh, metric: RepairMetric) -> usize {
+    fn run(&self, quads: &mut QuadMesh, metric: RepairMetric, rule: Acceptance) -> usize {
+        let lex = rule == Acceptance::FewerInverted;
         let Self {
             bvh,
             normals,
@@ -370,20 +408,33 @@ impl Repair {
         };
         // A move must raise the smallest quality around the vertex by more than 1e-3: a
         // candidate wins iff the smallest quality of its quads exceeds `bound` = the best
-        // smallest quality so far + 1e-3. `beats` says so, measuring the quads one by one
-        // (the one that was worst first) and stopping at the first at or below the bound —
-        // the same verdict as measuring them all.
+        // smallest quality so far + 1e-3 (under `Acceptance::FewerInverted`: iff it has
+        // fewer inverted quads than the best so far, `cur`, or as many and that). `beats`
+        // says so, measuring the quads one by one (the one that was worst first) and
+        // stopping as soon as the verdict is known — the same verdict as measuring them all.
         let smallest = |q: &[f64]| q.iter().cloned().fold(f64::INFINITY, f64::min);
-        let beats = |pos: &[[f64; 3]], v: usize, bound: f64, first: usize| {
+        // Quads of charts far from every poor one measure exactly 0 under the reference
+        // metric whatever `v` does (no reference normal): inverted means below 0.
+        let inverted = |q: &[f64]| q.iter().filter(|&&w| w < 0.0).count();
+        let beats = |pos: &[[f64; 3]], v: usize, bound: f64, first: usize, cur: &[f64]| {
             let qs = &around[v];
+            let was = if lex { inverted(cur) } else { 0 };
             let mut m = f64::INFINITY;
+            let mut now = 0;
             for k in 0..qs.len() {
-                m = m.min(quad_sj(pos, qs[(first + k) % qs.len()]));
-                if m <= bound {
+                let q = quad_sj(pos, qs[(first + k) % qs.len()]);
+                m = m.min(q);
+                if lex && q < 0.0 {
+                    now += 1;
+                    if now > was {
+                        return false;
+                    }
+                }
+                if was == 0 && m <= bound {
                     return false;
                 }
             }
-            m > bound
+            now < was || m > bound
         };
         // Index (in `around[v]`) of the smallest of `q`.
         let worst = |q: &[f64]| {
@@ -433,6 +484,8 @@ impl Repair {
                 // quad of a chart far from every poor one, whose agreement term is 0 wherever
                 // `v` goes). When the best so far cannot be beaten by more than 1e-3 below the
                 // cap, the search would fail: skip it (the same outcome; 1e-9 covers rounding).
+                // Under `Acceptance::FewerInverted` with two or more inverted quads, a move may
+                // still win by righting one that is not the worst: no skip.
                 let cap = around[v]
                     .iter()
                     .filter_map(|&qi| {
@@ -448,7 +501,7 @@ impl Repair {
                         }
                     })
                     .fold(f64::INFINITY, f64::min);
-                if smallest(&best_q) + 1e-3 >= cap + 1e-9 {
+                if (!lex || inverted(&best_q) <= 1) && smallest(&best_q) + 1e-3 >= cap + 1e-9 {
                     settled[v] = true;
                     continue;
                 }
@@ -508,7 +561,7 @@ impl Repair {
                         }
                         quads.positions[v] = q.point;
                         let bound = smallest(&best_q) + 1e-3;
-                        if beats(&quads.positions, v, bound, worst(&best_q)) {
+                        if beats(&quads.positions, v, bound, worst(&best_q), &best_q) {
                             local(&quads.positions, v, &mut best_q);
                             step_best = Some((q.point, q.triangle));
                         }

@@ -45,6 +45,28 @@ pub struct QuadReport {
     pub orientation_agreement: f64,
 }
 
+/// Quads of `obj` with a corner whose scaled Jacobian against the quad's Newell normal is at
+/// most 0 (the checker's `min_scaled_jacobian`, counted per quad).
+#[allow(dead_code)]
+pub fn inverted_quads(obj: &Obj) -> usize {
+    obj.f
+        .iter()
+        .filter(|q| {
+            let p = q.map(|i| obj.v[i]);
+            let mut n = [0.0; 3];
+            for i in 0..4 {
+                let c = cross(p[i], p[(i + 1) % 4]);
+                n = [n[0] + c[0], n[1] + c[1], n[2] + c[2]];
+            }
+            (0..4).any(|i| {
+                let e1 = sub(p[(i + 1) % 4], p[i]);
+                let e2 = sub(p[(i + 3) % 4], p[i]);
+                dot(cross(e1, e2), n) <= 0.0
+            })
+        })
+        .count()
+}
+
 pub struct Obj {
     pub v: Vec<[f64; 3]>,
     pub f: Vec<[usize; 4]>,
