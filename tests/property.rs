@@ -631,6 +631,17 @@ fn seeds_5372_9244_9560_separatrix_ends_too_close_for_a_rhombus() {
     }
 }
 
+/// Seed 8684 (height field, genus 2, hunt TOPCHART_SEED=8000): `quad: chart 56: map onto its
+/// rectangle folds (58 of its 823 triangles flipped or degenerate) even with uniform weights`
+/// at every rhombus size. Side 1 of the chart (a cap's ring, 2.3 long against 0.43 for its
+/// opposite side) runs out and back around a part of the chart (interior vertex 1862 touches
+/// it at 27% and 95% of its length): that peninsula maps onto the side's line, 4e-16 from it.
+/// The map is retried with the sides bowed outward into convex arcs (`quad::map::BOW`).
+#[test]
+fn seed_8684_chart_peninsula_mapped_with_bowed_sides() {
+    regression(8684);
+}
+
 /// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
 /// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
 /// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
@@ -670,12 +681,19 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // chart is a disk with 4 corners; the degenerate triangles' interior vertices sit 4e-16 from
 // the line of side 1 and are adjacent to side-1 vertices from t = 0.46 to 0.76 of it: a part of
 // the chart bounded on both flanks by side 1 (a thin peninsula, as it seems), into which the
-// uniform harmonic extension — valid in exact arithmetic — decays below double precision. Seed
-// 8759 (harmonic, genus 4) passes since session 9 (test above). Run the open ones with
-// `--ignored`.
-known_failure! {
-    seed_8684_chart_peninsula_maps_onto_one_side = 8684, "open: a chart's peninsula maps onto one side's line";
-}
+// uniform harmonic extension — valid in exact arithmetic — decays below double precision
+// (passes since session 9, test above). Seed 8759 (harmonic, genus 4) passes since session 9
+// (test above). Hunt TOPCHART_SEED=9000 TOPCHART_CASES=200 (800 cases, session 9, before its
+// fixes): 3 failed — 9244 and 9560 (rhombus ends too close; pass, test above) and 9690 (see
+// below). Hunts TOPCHART_SEED=10000 and 11000 (1600 cases, after the rhombus and near-tie
+// fixes): no layout failed; 1 case failed the quad check (10599, below).
+//
+// Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)
+// of the quads face like the input, the suite asks 90%. 9690 asks for 621 quads on a layout
+// of 281 charts: nearly every chain gets count 1, a quad spans a whole chart of a thin tube
+// (Hausdorff 7.8%). 10599 (vertex jitter 0.22, 20% flipped triangle pairs, scaling
+// [0.53, 2.76, 1.30]) gets 1096 quads on 156 charts with a mean angle deviation of 43° and a
+// smallest scaled Jacobian of -0.34. Both lay out and map without error.
 
 /// Seeds 3087 and 1538 (wider hunts TOPCHART_SEED=3000 and 1200): `embedding made a
 /// near-degenerate triangle` (3087: 16 continuations of four saddles and every extra path from

@@ -105,6 +105,13 @@ pub fn prepare(layout: &Layout, sides: &SideLayout) -> Result<Prepared, QuadErro
 /// map's domain. Less than 1, so every interior lattice point stays inside the domain.
 pub const FLAT_CORNER_OFFSET: f64 = 0.3;
 
+/// Height (grid units) of the outward bow of a chart's sides when even the uniform map folds
+/// ([`ChartMap::bowed`]); below 1, so every interior lattice point stays inside the domain.
+pub const BOW: f64 = 0.3;
+
+/// The bow is at most this fraction of the side's length (keeps the domain convex).
+pub const BOW_SLOPE: f64 = 0.1;
+
 /// One chart's map onto its rectangle and its interior grid points.
 ///
 /// The map is stored as the harmonic basis functions of the chart's corners: the boundary
@@ -116,6 +123,8 @@ pub struct ChartMap {
     pub chart: u32,
     /// Whether the uniform-weight fallback was needed.
     pub uniform_fallback: bool,
+    /// Whether even that folded and the sides were bowed outward ([`BOW`]).
+    pub bowed: bool,
     /// Stretch reweighting steps kept.
     pub stretch_steps: usize,
     /// Surface positions of the interior grid points `(x, y)`, `0 < x < W`, `0 < y < H`,
@@ -229,6 +238,33 @@ impl ChartMap {
             uv.push(p);
         }
         uv
+    }
+
+    /// The boundary of `uv` (straight sides of the chart's domain) with every side whose
+    /// ends are rectangle corners bowed outward into a parabolic arc of height
+    /// `min(BOW, BOW_SLOPE · length)` grid units at its middle; the domain stays convex
+    /// (at a corner the sides' tangents turn outward by at most `atan(4 · BOW_SLOPE)`
+    /// each, 22°, so a right angle stays below 134°). Interior entries are copied.
+    fn bowed_boundary(&self, rect: &ChartRect, uv: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let cp = corner_positions(rect);
+        let nc = cp.len();
+        let mut out = uv.to_vec();
+        for (v, &(i, t)) in self.boundary_t.iter().enumerate() {
+            let j = (i + 1) % nc;
+            if !(rect.is_rectangle_corner(i) && rect.is_rectangle_corner(j)) {
+                continue;
+            }
+            let d = [cp[j][0] - cp[i][0], cp[j][1] - cp[i][1]];
+            let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            if !(len > 0.0) {
+                continue;
+            }
+            // Outward normal of a counter-clockwise side: its direction turned clockwise.
+            let nrm = [d[1] / len, -d[0] / len];
+            let h = BOW.min(BOW_SLOPE * len) * 4.0 * t * (1.0 - t);
+            out[v] = [out[v][0] + h * nrm[0], out[v][1] + h * nrm[1]];
+        }
+        out
     }
 
     /// Whether some triangle has non-positive area under `uv`.
@@ -511,6 +547,7 @@ pub fn map_chart(
     let mut m = ChartMap {
         chart,
         uniform_fallback: false,
+        bowed: false,
         stretch_steps: 0,
         interior: Vec::new(),
         min_area_ratio: 0.0,
@@ -523,8 +560,6 @@ pub fn map_chart(
     let mut uv = m.uv_for(rect);
     if n > nb {
         let constrained: Vec<usize> = (0..nb).collect();
-        let xs: Vec<f64> = (0..nb).map(|i| uv[i][0]).collect();
-        let ys: Vec<f64> = (0..nb).map(|i| uv[i][1]).collect();
         let err = |e: crate::field::solver::SolverError| QuadError::Solve {
             chart,
             message: e.to_string(),
@@ -532,10 +567,10 @@ pub fn map_chart(
         // Factors and solves with the given edge weights. Every solve of a chart has the same
         // edges, so a later factorization reuses the symbolic analysis of the `prior` one
         // (the factor is the same as a fresh one; only the analysis is saved).
-        let boundary_uv = uv.clone();
         let tris = &m.tris;
-        let solve = |edges: &[(usize, usize, f64)],
-                     prior: Option<&DirichletSolver>|
+        let solve_for = |edges: &[(usize, usize, f64)],
+                         prior: Option<&DirichletSolver>,
+                         boundary_uv: &[[f64; 2]]|
          -> Result<Solved, QuadError> {
             let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
             let solver = match prior {
@@ -543,12 +578,18 @@ pub fn map_chart(
                 None => DirichletSolver::new_reusable(&l, &constrained),
             }
             .map_err(err)?;
+            let xs: Vec<f64> = boundary_uv.iter().take(nb).map(|p| p[0]).collect();
+            let ys: Vec<f64> = boundary_uv.iter().take(nb).map(|p| p[1]).collect();
             let sol = solver.solve_many(&[&xs, &ys], None).map_err(err)?;
-            let mut out = boundary_uv.clone();
+            let mut out = boundary_uv.to_vec();
             for v in nb..n {
                 out[v] = [sol[0][v], sol[1][v]];
             }
             Ok((solver, out))
+        };
+        let boundary_uv = uv.clone();
+        let solve = |edges: &[(usize, usize, f64)], prior: Option<&DirichletSolver>| {
+            solve_for(edges, prior, &boundary_uv)
         };
         // Whether a map folds.
         let folds = |uv: &[[f64; 2]]| {
@@ -562,19 +603,31 @@ pub fn map_chart(
             sv
         } else {
             edges = weights(mesh, tris, &m.global, true);
-            let (sv, sol) = solve(&edges, Some(&sv))?;
+            let (mut sv, mut sol) = solve(&edges, Some(&sv))?;
             if folds(&sol) {
-                // The triangles that fold or degenerate (the count, not the chart's size: it
-                // used to report every triangle of the chart).
-                let flipped = tris
-                    .iter()
-                    .filter(|t| !(signed_area(sol[t[0]], sol[t[1]], sol[t[2]]) > 0.0))
-                    .count();
-                return Err(QuadError::Folded {
-                    chart,
-                    flipped,
-                    triangles: tris.len(),
-                });
+                // A part of the chart bounded on both flanks by one side (a peninsula) maps
+                // onto that side's line: valid in exact arithmetic, but its images decay
+                // exponentially away from the neck and fall below double precision (property
+                // seed 8684: 58 triangles 4e-16 from the line). With the sides bowed outward
+                // into convex arcs, the peninsula's boundary maps onto an arc and its
+                // interior into the lens under it.
+                let bowed = m.bowed_boundary(rect, &boundary_uv);
+                let (sv2, sol2) = solve_for(&edges, Some(&sv), &bowed)?;
+                if folds(&sol2) {
+                    // The triangles that fold or degenerate (the count, not the chart's size:
+                    // it used to report every triangle of the chart).
+                    let flipped = tris
+                        .iter()
+                        .filter(|t| !(signed_area(sol[t[0]], sol[t[1]], sol[t[2]]) > 0.0))
+                        .count();
+                    return Err(QuadError::Folded {
+                        chart,
+                        flipped,
+                        triangles: tris.len(),
+                    });
+                }
+                (sv, sol) = (sv2, sol2);
+                m.bowed = true;
             }
             uv = sol;
             m.uniform_fallback = true;
@@ -586,6 +639,8 @@ pub fn map_chart(
         // weights stay positive, so every step is still a Tutte map onto the convex domain.
         let pos3: Vec<[f64; 3]> = m.global.iter().map(|&v| mesh.position(v)).collect();
         let mut energy = stretch_energy(&pos3, tris, &uv).0;
+        // (Reweighting re-solves with the straight sides' boundary data: not for a bowed map.)
+        let stretch_iterations = if m.bowed { 0 } else { stretch_iterations };
         for _ in 0..stretch_iterations {
             let (_, sigma) = stretch_energy(&pos3, tris, &uv);
             let Some(sigma) = sigma else { break };
