@@ -484,8 +484,9 @@ impl Repair {
                 // quad of a chart far from every poor one, whose agreement term is 0 wherever
                 // `v` goes). When the best so far cannot be beaten by more than 1e-3 below the
                 // cap, the search would fail: skip it (the same outcome; 1e-9 covers rounding).
-                // Under `Acceptance::FewerInverted` with two or more inverted quads, a move may
-                // still win by righting one that is not the worst: no skip.
+                // Under `Acceptance::FewerInverted` a move may also win by righting an inverted
+                // quad without raising the worst by 1e-3: skipped only without inverted quads,
+                // or with one whose cap keeps it inverted.
                 let cap = around[v]
                     .iter()
                     .filter_map(|&qi| {
@@ -501,7 +502,10 @@ impl Repair {
                         }
                     })
                     .fold(f64::INFINITY, f64::min);
-                if (!lex || inverted(&best_q) <= 1) && smallest(&best_q) + 1e-3 >= cap + 1e-9 {
+                let inv = inverted(&best_q);
+                if (!lex || inv == 0 || (inv == 1 && cap <= 0.0))
+                    && smallest(&best_q) + 1e-3 >= cap + 1e-9
+                {
                     settled[v] = true;
                     continue;
                 }
