@@ -781,3 +781,165 @@ fn weights(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chart::ChartKind;
+    use crate::mesh::TriangleSoup;
+    use std::collections::HashMap;
+
+    /// A closed "pillow" whose top is one quad chart: the rectangle [0, 4] × [0, 1] with a
+    /// tongue [4, 7] × [0.4, 0.6] sticking out of its right side (grid 0.1); the bottom has the
+    /// same boundary and its interior pushed down. Side 1 of the top chart runs out along the
+    /// tongue and back, so the tongue is bounded on both flanks by that one side.
+    fn tongue_pillow() -> (Prepared, ChartRect) {
+        let h = 0.1;
+        let inside = |i: i64, j: i64| {
+            let (cx, cy) = ((i as f64 + 0.5) * h, (j as f64 + 0.5) * h);
+            ((0.0..4.0).contains(&cx) && (0.0..1.0).contains(&cy))
+                || ((4.0..7.0).contains(&cx) && (0.4..0.6).contains(&cy))
+        };
+        let squares: Vec<(i64, i64)> = (0..70)
+            .flat_map(|i| (0..10).map(move |j| (i, j)))
+            .filter(|&(i, j)| inside(i, j))
+            .collect();
+        let mut top: HashMap<(i64, i64), u32> = HashMap::new();
+        let mut pos: Vec<[f64; 3]> = Vec::new();
+        for &(i, j) in &squares {
+            for p in [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)] {
+                top.entry(p).or_insert_with(|| {
+                    pos.push([p.0 as f64 * h, p.1 as f64 * h, 0.0]);
+                    (pos.len() - 1) as u32
+                });
+            }
+        }
+        let mut keys: Vec<(i64, i64)> = top.keys().copied().collect();
+        keys.sort_unstable();
+        let mut bottom: HashMap<(i64, i64), u32> = HashMap::new();
+        for p in keys {
+            pos.push([p.0 as f64 * h, p.1 as f64 * h, -0.5]);
+            bottom.insert(p, (pos.len() - 1) as u32);
+        }
+        let mut tris = Vec::new();
+        for &(i, j) in &squares {
+            let q = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let t = q.map(|p| top[&p]);
+            tris.push([t[0], t[1], t[2]]);
+            tris.push([t[0], t[2], t[3]]);
+        }
+        let n_top = tris.len();
+        let mut directed = std::collections::HashSet::new();
+        for t in &tris {
+            for k in 0..3 {
+                directed.insert((t[k], t[(k + 1) % 3]));
+            }
+        }
+        let grid_of: HashMap<u32, (i64, i64)> = top.iter().map(|(&p, &v)| (v, p)).collect();
+        let mut walls: Vec<(u32, u32)> = directed
+            .iter()
+            .copied()
+            .filter(|&(a, b)| !directed.contains(&(b, a)))
+            .collect();
+        walls.sort_unstable();
+        for &(i, j) in &squares {
+            let q = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let b = q.map(|p| bottom[&p]);
+            tris.push([b[0], b[2], b[1]]);
+            tris.push([b[0], b[3], b[2]]);
+        }
+        // Walls between the top's boundary and the bottom's.
+        for (a, b) in walls {
+            let (a2, b2) = (bottom[&grid_of[&a]], bottom[&grid_of[&b]]);
+            tris.push([b, a, a2]);
+            tris.push([b, a2, b2]);
+        }
+        let (mesh, _) = TriMesh::from_soup(&TriangleSoup::new(pos, tris)).unwrap();
+        let top_faces: Vec<FaceId> = (0..n_top as u32).map(FaceId).collect();
+        let bottom_faces: Vec<FaceId> = (n_top as u32..mesh.face_count() as u32)
+            .map(FaceId)
+            .collect();
+        // The top's boundary loop, counter-clockwise seen from above, from corner (0, 0).
+        let mut next: HashMap<u32, u32> = HashMap::new();
+        let mut directed = std::collections::HashSet::new();
+        for &f in &top_faces {
+            let v = mesh.face_vertices(f);
+            for k in 0..3 {
+                directed.insert((v[k].0, v[(k + 1) % 3].0));
+            }
+        }
+        for &(a, b) in &directed {
+            if !directed.contains(&(b, a)) {
+                next.insert(a, b);
+            }
+        }
+        let corners = [(0, 0), (40, 0), (40, 10), (0, 10)].map(|p| VertexId(top[&p]));
+        let mut boundary = vec![corners[0]];
+        while let Some(&n) = next.get(&boundary[boundary.len() - 1].0) {
+            if n == corners[0].0 {
+                break;
+            }
+            boundary.push(VertexId(n));
+        }
+        let corner_at: Vec<usize> = corners
+            .iter()
+            .map(|c| boundary.iter().position(|v| v == c).unwrap())
+            .collect();
+        let rect = ChartRect {
+            chart: 0,
+            kind: ChartKind::Quad,
+            corners: corners.to_vec(),
+            boundary,
+            corner_at,
+            sides: vec![(0, false), (1, false), (2, false), (3, false)],
+            dirs: vec![0, 1, 2, 3],
+            pairs: vec![(0, 2), (1, 3)],
+            size: [8, 2],
+            corner_uv: vec![[0, 0], [8, 0], [8, 2], [0, 2]],
+        };
+        let chart_of_face = (0..mesh.face_count())
+            .map(|f| u32::from(f >= n_top))
+            .collect();
+        let prep = Prepared {
+            mesh,
+            chart_of_face,
+            faces: vec![top_faces, bottom_faces],
+            split_edges: 0,
+        };
+        (prep, rect)
+    }
+
+    /// Regression (property seed 8684): the tongue's images decay exponentially towards the
+    /// line of side 1 (x = 8), below what a double next to 8 resolves, so the harmonic and the
+    /// uniform map both fold; with the sides bowed outward the map is a bijection and the
+    /// interior lattice is sampled.
+    #[test]
+    fn a_peninsula_bounded_by_one_side_maps_with_bowed_sides() {
+        let (prep, rect) = tongue_pillow();
+        let mut m = map_chart(&prep, &rect, &prep.faces[0], 4).unwrap();
+        assert!(
+            m.uniform_fallback && m.bowed,
+            "the fixture must need the bowed sides"
+        );
+        assert!(!m.folds(&m.uv));
+        m.sample_interior(&prep.mesh, &rect).unwrap();
+        assert!(m.min_area_ratio > 0.0);
+        assert_eq!(m.interior.len(), 7);
+    }
+
+    /// The bowed boundary keeps the domain convex: every boundary point turns left.
+    #[test]
+    fn bowed_sides_keep_the_domain_convex() {
+        let (prep, rect) = tongue_pillow();
+        let m = map_chart(&prep, &rect, &prep.faces[0], 0).unwrap();
+        let b = m.bowed_boundary(&rect, &m.uv_for(&rect));
+        let nb = m.boundary_t.len();
+        for k in 0..nb {
+            let (p, q, r) = (b[k], b[(k + 1) % nb], b[(k + 2) % nb]);
+            assert!(
+                signed_area(p, q, r) >= 0.0,
+                "turns right at boundary vertex {k}"
+            );
+        }
+    }
+}
