@@ -642,6 +642,15 @@ fn seed_8684_chart_peninsula_mapped_with_bowed_sides() {
     regression(8684);
 }
 
+/// Seed 14054 (height field, genus 4, hunt TOPCHART_SEED=14000): a continuation blocked by
+/// barriers at every rhombus size at 1%, 0.5% and 0.25% (always at half-edge 26466: the same
+/// filled basin, of persistence between 0.1% and 0.25%); the retries go on to 0.1% and to no
+/// simplification (`pipeline::PERSISTENCE_RETRIES`), and it lays out at 0.1%.
+#[test]
+fn seed_14054_basin_kept_down_to_a_quarter_percent() {
+    regression(14054);
+}
+
 /// Seeds 7129 (height field, genus 4), 7470 (eigen:2, genus 4) and 7663 (eigen:3, genus 2,
 /// needles), hunt TOPCHART_SEED=7000: `continuation from rhombus … corner …: flow path blocked
 /// by barriers` at every rhombus size — 7663 always at vertex 852, the drain of a basin the 1%
@@ -686,7 +695,8 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // (test above). Hunt TOPCHART_SEED=9000 TOPCHART_CASES=200 (800 cases, session 9, before its
 // fixes): 3 failed — 9244 and 9560 (rhombus ends too close; pass, test above) and 9690 (see
 // below). Hunts TOPCHART_SEED=10000 and 11000 (1600 cases, after the rhombus and near-tie
-// fixes): no layout failed; 1 case failed the quad check (10599, below).
+// fixes): no layout failed; 1 case failed the quad check (10599, below). Hunts 12000, 13000:
+// 0 of 1600 failed; 14000: 1 of 800 (14054, a blocked continuation: passes, test above).
 //
 // Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)
 // of the quads face like the input, the suite asks 90%. 9690 asks for 621 quads on a layout
