@@ -374,18 +374,29 @@ fn torus_height_along_its_axis_is_reported_as_a_degenerate_field() {
         "{e}"
     );
     // Another direction on the same torus works.
-    let ok = std::process::Command::new(bin())
-        .args([
-            "chart",
-            input.to_str().unwrap(),
-            "--field",
-            "height:x",
-            "-o",
-        ])
-        .arg(tempdir("degenerate-torus-x").join("out"))
-        .output()
-        .unwrap();
+    let ok = chart_with_field(
+        &input,
+        "height:x",
+        &[],
+        &tempdir("degenerate-torus-x").join("out"),
+    );
     assert_ok(&ok, "torus.obj height:x");
+}
+
+/// `topchart chart INPUT --field FIELD [extra] -o OUT`.
+fn chart_with_field(
+    input: &std::path::Path,
+    field: &str,
+    extra: &[&str],
+    out: &std::path::Path,
+) -> std::process::Output {
+    std::process::Command::new(bin())
+        .args(["chart", input.to_str().unwrap(), "--field", field])
+        .args(extra)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap()
 }
 
 /// eight.off with a height field across its plate (`height:y`): the holes' rims and two
@@ -397,18 +408,7 @@ fn torus_height_along_its_axis_is_reported_as_a_degenerate_field() {
 fn eight_height_across_its_plate_is_laid_out_at_a_smaller_persistence() {
     let input = meshes_dir().join("eight.off");
     let out = tempdir("eight-height-y").join("out");
-    let r = std::process::Command::new(bin())
-        .args([
-            "chart",
-            input.to_str().unwrap(),
-            "--field",
-            "height:y",
-            "--json",
-            "-o",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let r = chart_with_field(&input, "height:y", &["--json"], &out);
     assert_ok(&r, "eight.off height:y");
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert_eq!(v["persistence_requested"], 0.01);
@@ -430,17 +430,7 @@ fn eight_height_across_its_plate_is_laid_out_at_a_smaller_persistence() {
 fn horse_height_along_its_legs_has_room_for_every_rhombus() {
     let input = meshes_dir().join("horse.ply");
     let out = tempdir("horse-height-y").join("out");
-    let r = std::process::Command::new(bin())
-        .args([
-            "chart",
-            input.to_str().unwrap(),
-            "--field",
-            "height:y",
-            "-o",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let r = chart_with_field(&input, "height:y", &[], &out);
     assert_ok(&r, "horse.ply height:y");
     layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
 }

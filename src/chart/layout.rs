@@ -604,7 +604,6 @@ pub fn build_layout(
         }
         let (function, reeb) = crate::topology::unfold::lift_flat_arcs(&m2, &f)
             .map_err(|e| fail(format!("Reeb graph after unfolding saddles: {e}")))?;
-        let critical_points = crate::topology::critical::critical_points(&m2, &function);
         for n in &reeb.nodes {
             if n.kind == CriticalKind::Saddle && n.multiplicity > 1 {
                 return Err(LayoutError::MultiSaddle {
@@ -613,18 +612,8 @@ pub fn build_layout(
                 });
             }
         }
-        unfolded = (
-            m2,
-            Topology {
-                field: topo.field.clone(),
-                function,
-                simplification: topo.simplification.clone(),
-                critical_points,
-                reeb,
-                field_seconds: topo.field_seconds,
-                reeb_seconds: topo.reeb_seconds,
-            },
-        );
+        let t = with_function(&m2, topo, function, reeb);
+        unfolded = (m2, t);
         (&unfolded.0, &unfolded.1)
     } else {
         (mesh, topo)
@@ -646,16 +635,7 @@ pub fn build_layout(
         crate::topology::unfold::lift_arcs_below(mesh, &topo.function.values, DEGENERATE_GAP)
         && function.values != topo.function.values
     {
-        let critical_points = crate::topology::critical::critical_points(mesh, &function);
-        let lifted = Topology {
-            field: topo.field.clone(),
-            function,
-            simplification: topo.simplification.clone(),
-            critical_points,
-            reeb,
-            field_seconds: topo.field_seconds,
-            reeb_seconds: topo.reeb_seconds,
-        };
+        let lifted = with_function(mesh, topo, function, reeb);
         match at_every_size(mesh, &lifted, opts, t0) {
             Ok(l) => {
                 debug_note(format_args!(
@@ -667,6 +647,25 @@ pub fn build_layout(
         }
     }
     Err(LayoutError::DegenerateField { a, b, gap })
+}
+
+/// `topo` with another (unfolded or lifted) simple function on `mesh` and its Reeb graph:
+/// the critical points are recomputed, the field and timings kept.
+fn with_function(
+    mesh: &TriMesh,
+    topo: &Topology,
+    function: crate::field::SimpleFunction,
+    reeb: crate::topology::ReebGraph,
+) -> Topology {
+    Topology {
+        field: topo.field.clone(),
+        critical_points: crate::topology::critical::critical_points(mesh, &function),
+        function,
+        simplification: topo.simplification.clone(),
+        reeb,
+        field_seconds: topo.field_seconds,
+        reeb_seconds: topo.reeb_seconds,
+    }
 }
 
 /// [`build_unfolded`] at the asked rhombus size, then at the [`D_RETRIES`] sizes: a flow path

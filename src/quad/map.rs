@@ -568,9 +568,15 @@ pub fn map_chart(
         // edges, so a later factorization reuses the symbolic analysis of the `prior` one
         // (the factor is the same as a fresh one; only the analysis is saved).
         let tris = &m.tris;
+        // The boundary data of a solve: the map's positions and their coordinates apart.
+        let boundary = |uv: &[[f64; 2]]| {
+            let xs: Vec<f64> = uv.iter().take(nb).map(|p| p[0]).collect();
+            let ys: Vec<f64> = uv.iter().take(nb).map(|p| p[1]).collect();
+            (uv.to_vec(), xs, ys)
+        };
         let solve_for = |edges: &[(usize, usize, f64)],
                          prior: Option<&DirichletSolver>,
-                         boundary_uv: &[[f64; 2]]|
+                         (boundary_uv, xs, ys): &(Vec<[f64; 2]>, Vec<f64>, Vec<f64>)|
          -> Result<Solved, QuadError> {
             let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
             let solver = match prior {
@@ -578,18 +584,16 @@ pub fn map_chart(
                 None => DirichletSolver::new_reusable(&l, &constrained),
             }
             .map_err(err)?;
-            let xs: Vec<f64> = boundary_uv.iter().take(nb).map(|p| p[0]).collect();
-            let ys: Vec<f64> = boundary_uv.iter().take(nb).map(|p| p[1]).collect();
-            let sol = solver.solve_many(&[&xs, &ys], None).map_err(err)?;
-            let mut out = boundary_uv.to_vec();
+            let sol = solver.solve_many(&[xs, ys], None).map_err(err)?;
+            let mut out = boundary_uv.clone();
             for v in nb..n {
                 out[v] = [sol[0][v], sol[1][v]];
             }
             Ok((solver, out))
         };
-        let boundary_uv = uv.clone();
+        let straight = boundary(&uv);
         let solve = |edges: &[(usize, usize, f64)], prior: Option<&DirichletSolver>| {
-            solve_for(edges, prior, &boundary_uv)
+            solve_for(edges, prior, &straight)
         };
         // Whether a map folds.
         let folds = |uv: &[[f64; 2]]| {
@@ -611,7 +615,7 @@ pub fn map_chart(
                 // seed 8684: 58 triangles 4e-16 from the line). With the sides bowed outward
                 // into convex arcs, the peninsula's boundary maps onto an arc and its
                 // interior into the lens under it.
-                let bowed = m.bowed_boundary(rect, &boundary_uv);
+                let bowed = boundary(&m.bowed_boundary(rect, &straight.0));
                 let (sv2, sol2) = solve_for(&edges, Some(&sv), &bowed)?;
                 if folds(&sol2) {
                     // The triangles that fold or degenerate (the count, not the chart's size:

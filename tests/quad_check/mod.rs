@@ -45,24 +45,33 @@ pub struct QuadReport {
     pub orientation_agreement: f64,
 }
 
-/// Quads of `obj` with a corner whose scaled Jacobian against the quad's Newell normal is at
-/// most 0 (the checker's `min_scaled_jacobian`, counted per quad).
+/// The unit Newell normal of quad `p` and the scaled Jacobian of each corner against it
+/// (what [`check_quads`] measures).
+fn corner_jacobians(p: &[[f64; 3]; 4]) -> ([f64; 3], [f64; 4]) {
+    let mut n = [0.0; 3];
+    for i in 0..4 {
+        let c = cross(p[i], p[(i + 1) % 4]);
+        n = [n[0] + c[0], n[1] + c[1], n[2] + c[2]];
+    }
+    let l = norm(n);
+    let n = [n[0] / l, n[1] / l, n[2] / l];
+    let sj = [0, 1, 2, 3].map(|i| {
+        let e1 = sub(p[(i + 1) % 4], p[i]);
+        let e2 = sub(p[(i + 3) % 4], p[i]);
+        dot(cross(e1, e2), n) / (norm(e1) * norm(e2))
+    });
+    (n, sj)
+}
+
+/// Quads of `obj` with a corner whose scaled Jacobian against the quad's Newell normal is not
+/// positive (the checker's `min_scaled_jacobian`, counted per quad).
 #[allow(dead_code)]
 pub fn inverted_quads(obj: &Obj) -> usize {
     obj.f
         .iter()
         .filter(|q| {
-            let p = q.map(|i| obj.v[i]);
-            let mut n = [0.0; 3];
-            for i in 0..4 {
-                let c = cross(p[i], p[(i + 1) % 4]);
-                n = [n[0] + c[0], n[1] + c[1], n[2] + c[2]];
-            }
-            (0..4).any(|i| {
-                let e1 = sub(p[(i + 1) % 4], p[i]);
-                let e2 = sub(p[(i + 3) % 4], p[i]);
-                dot(cross(e1, e2), n) <= 0.0
-            })
+            let (_, sj) = corner_jacobians(&q.map(|i| obj.v[i]));
+            sj.iter().any(|&x| x <= 0.0 || x.is_nan())
         })
         .count()
 }
@@ -254,21 +263,14 @@ pub fn check_quads_with(dir: &Path, input: &str, min_agreement: f64) -> Result<Q
     let mut qnormals = Vec::with_capacity(f.len());
     for q in f {
         let p = q.map(|i| v[i]);
-        let mut n = [0.0; 3];
-        for i in 0..4 {
-            let c = cross(p[i], p[(i + 1) % 4]);
-            n = [n[0] + c[0], n[1] + c[1], n[2] + c[2]];
-        }
-        let l = norm(n);
-        let n = [n[0] / l, n[1] / l, n[2] / l];
+        let (n, sj) = corner_jacobians(&p);
         qnormals.push(n);
         for i in 0..4 {
             let e1 = sub(p[(i + 1) % 4], p[i]);
             let e2 = sub(p[(i + 3) % 4], p[i]);
-            let (l1, l2) = (norm(e1), norm(e2));
-            let c = (dot(e1, e2) / (l1 * l2)).clamp(-1.0, 1.0);
+            let c = (dot(e1, e2) / (norm(e1) * norm(e2))).clamp(-1.0, 1.0);
             devs.push((c.acos().to_degrees() - 90.0).abs());
-            min_sj = min_sj.min(dot(cross(e1, e2), n) / (l1 * l2));
+            min_sj = min_sj.min(sj[i]);
         }
     }
     devs.sort_by(|a, b| a.total_cmp(b));
