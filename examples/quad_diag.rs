@@ -1,9 +1,14 @@
 //! Diagnostics (not a test): where the quad mesh of a mesh has its worst elements.
 //!
-//! `cargo run --release --example quad_diag MESH [--quads N] [--diameter]` prints, for the quads with the
-//! smallest scaled Jacobian after repair, their chart, chart kind and size, position in the
-//! chart's grid, vertex kinds, the scaled Jacobian before and after repair, the spread of the
-//! surface normals at their corners and the chart map's smallest area ratio.
+//! `cargo run --release --example quad_diag MESH [--quads N] [--diameter] [--prominence P --tips K]
+//! [--d D] [--stretch S] [--chains] [--times]` prints, for the quads with the smallest scaled
+//! Jacobian after repair, their chart, chart kind and size, position in the chart's grid,
+//! vertex kinds, the scaled Jacobian before and after repair, the spread of the surface
+//! normals at their corners and the chart map's smallest area ratio; and the input vertices
+//! farthest from the quads, with their chart's sides (length over the edge length / count).
+//! `--prominence P --tips K`: protrusion tips as extrema with these options; `--d D`: the
+//! rhombus size; `--chains`: for every side of a far vertex's chart, how many sides its chain
+//! has and the longest of them (over the edge length) — one count serves them all.
 
 use topchart::mesh::bvh::Bvh;
 use topchart::mesh::trimesh::{cross, dot, norm, scale, sub};
@@ -14,7 +19,7 @@ use topchart::quad::{Density, QuadOptions, quadrangulate};
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(path) = args.first() else {
-        eprintln!("usage: quad_diag MESH [--quads N]");
+        eprintln!("usage: quad_diag MESH [--quads N] [options: see the source]");
         return;
     };
     let n = args
@@ -28,9 +33,24 @@ fn main() {
     if args.iter().any(|a| a == "--diameter") {
         cfg.field.extrema = topchart::field::fields::ExtremaRule::Diameter;
     }
+    let num = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|s| s.parse::<f64>().ok())
+    };
+    if let (Some(p), Some(k)) = (num("--prominence"), num("--tips")) {
+        cfg.field.extrema = topchart::field::fields::ExtremaRule::Tips {
+            max_tips: k as usize,
+            prominence: p,
+        };
+    }
     let topo = pipeline::topology(&input.mesh, &cfg).expect("topology");
-    let layout =
-        topchart::chart::build_layout(&input.mesh, &topo, &Default::default()).expect("layout");
+    let mut lopts = topchart::chart::LayoutOptions::default();
+    if let Some(d) = num("--d") {
+        lopts.d = d;
+    }
+    let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts).expect("layout");
     let stretch = args
         .iter()
         .position(|a| a == "--stretch")
@@ -195,6 +215,24 @@ fn main() {
                 area / q.edge_length.powi(2),
                 lens.join(" ")
             );
+            if args.iter().any(|a| a == "--chains") {
+                for &(g, _) in &r.sides {
+                    let ch = &q.sides.chains[q.sides.sides[g as usize].chain as usize];
+                    let mut l: Vec<f64> = ch
+                        .sides
+                        .iter()
+                        .map(|&s| q.sides.sides[s as usize].length / q.edge_length)
+                        .collect();
+                    l.sort_by(|a, b| b.total_cmp(a));
+                    let txt: Vec<String> = l.iter().take(24).map(|x| format!("{x:.1}")).collect();
+                    println!(
+                        "    chain of side {g}: {} sides, count {}: {}",
+                        l.len(),
+                        ch.count,
+                        txt.join(" ")
+                    );
+                }
+            }
             if seen.len() == 1 {
                 let prep = topchart::quad::map::prepare(&layout, &q.sides).expect("prep");
                 let maps = topchart::quad::map::map_all(&prep, &q.sides, stretch).expect("maps");
