@@ -322,6 +322,17 @@ struct LayoutArgs {
         allow_negative_numbers = true
     )]
     b: f64,
+    /// Caps (the charts around an extremum) no longer than R: a cap's area at most R·P²/2π
+    /// for its contour of length P (a hemisphere is 1, a tube of radius r and length h closed
+    /// by one is 1 + h/r); where --a/--b make a longer cap, its contour moves towards the
+    /// extremum. `inf`: --a/--b alone.
+    #[arg(
+        long = "cap-roundness",
+        default_value_t = topchart::trace::contour::DEFAULT_CAP_ROUNDNESS,
+        value_name = "R",
+        allow_negative_numbers = true
+    )]
+    cap_roundness: f64,
     /// Rhombus size around saddles: D times the mean edge length.
     #[arg(
         long = "d",
@@ -620,9 +631,16 @@ fn layout_options(a: &LayoutArgs) -> Result<topchart::chart::LayoutOptions, Erro
     if !(a.d > 0.0 && a.d.is_finite()) {
         return Err(bad(format!("--d {} must be positive", a.d)));
     }
+    if a.cap_roundness.is_nan() || a.cap_roundness < 1.0 {
+        return Err(bad(format!(
+            "--cap-roundness {} must be at least 1 (a hemisphere), or inf",
+            a.cap_roundness
+        )));
+    }
     let mut o = topchart::chart::LayoutOptions::default();
     o.contours.a = a.a;
     o.contours.b = a.b;
+    o.contours.cap_roundness = a.cap_roundness;
     o.d = a.d;
     o.odd_caps = a.odd_caps;
     Ok(o)

@@ -541,6 +541,9 @@ pub struct LayoutParameters {
     pub b: f64,
     /// Bins.
     pub bins: usize,
+    /// Cap roundness bound ([`crate::trace::contour::ContourOptions::cap_roundness`];
+    /// `null`: off).
+    pub cap_roundness: Option<f64>,
     /// Rhombus size factor.
     pub d: f64,
     /// Persistence threshold used.
@@ -568,6 +571,7 @@ impl LayoutParameters {
             a: opts.contours.a,
             b: opts.contours.b,
             bins: opts.contours.bins,
+            cap_roundness: Some(opts.contours.cap_roundness).filter(|r| r.is_finite()),
             d: opts.d,
             persistence,
             persistence_requested: None,

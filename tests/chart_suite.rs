@@ -278,6 +278,8 @@ fn chart_cli_writes_a_checked_layout() {
         vec!["--a", "90", "--b", "10"],
         vec!["--d", "-1"],
         vec!["--a", "0"],
+        vec!["--cap-roundness", "0.5"],
+        vec!["--cap-roundness", "nan"],
     ] {
         assert_fails_cleanly(&["chart", "builtin:torus"], &dir.join("bad"), &args);
     }
@@ -433,4 +435,85 @@ fn horse_height_along_its_legs_has_room_for_every_rhombus() {
     let r = chart_with_field(&input, "height:y", &[], &out);
     assert_ok(&r, "horse.ply height:y");
     layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Area and contour length of the cap regions (the Reeb regions around extrema) of `m` with
+/// contours placed by `opts`: `(area, length)` per extremum.
+fn caps_with(m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
+    let mut m = m.clone();
+    let t = topology(&m, &FieldConfig::default()).unwrap();
+    let specs = contour_specs(&m, &t.function, &t.reeb, opts).unwrap();
+    m.set_attribute("f", t.function.values.clone()).unwrap();
+    let contours = embed_contours(&mut m, "f", &specs, opts).unwrap();
+    let mut curves = Curves::new(&m);
+    for (i, c) in contours.iter().enumerate() {
+        curves.add(c.vertices.clone(), true, CurveKind::Contour(i as u32));
+    }
+    let regions = Regions::compute(&m, &curves);
+    t.reeb
+        .nodes
+        .iter()
+        .filter(|n| n.multiplicity == 0)
+        .map(|n| {
+            // The region of the faces around the extremum.
+            let f = m
+                .face_ids()
+                .find(|&f| m.face_vertices(f).contains(&n.vertex))
+                .unwrap();
+            let r = regions.of_face[f.idx()];
+            let area: f64 = regions.faces[r as usize]
+                .iter()
+                .map(|&f| m.face_area(f))
+                .sum();
+            let length: f64 = regions
+                .boundary(&m, r)
+                .iter()
+                .map(|&h| {
+                    let (a, b) = (m.position(m.from(h)), m.position(m.to(h)));
+                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+                })
+                .sum();
+            (area, length)
+        })
+        .collect()
+}
+
+/// The cap of horse.ply's maximum (a hind hoof) was, with the paper's `b = 85%` of its arc, a
+/// tube 8 radii long split by spokes 13 quad edges long against contour pieces of 0.6: the
+/// quads missed the hoof by 3% of the diagonal at any density up to 23000 quads. Caps are now
+/// kept to `A ≤ 2.5 P²/2π` (a tube at most 1.5 radii long beyond its dome); the paper's rule
+/// alone still makes the long caps, on horse and on cactus.off.
+#[test]
+fn caps_of_limbs_are_domes_not_tubes() {
+    let bound = |a: f64, p: f64| a * std::f64::consts::TAU / (p * p);
+    for name in ["horse.ply", "cactus.off"] {
+        let m = if name.starts_with("builtin:") {
+            topchart::pipeline::load(name, false).unwrap().mesh
+        } else {
+            mesh(name)
+        };
+        let paper = caps_with(
+            &m,
+            &ContourOptions {
+                cap_roundness: f64::INFINITY,
+                ..Default::default()
+            },
+        );
+        let ours = caps_with(&m, &ContourOptions::default());
+        let worst =
+            |caps: &[(f64, f64)]| caps.iter().map(|&(a, p)| bound(a, p)).fold(0.0, f64::max);
+        println!(
+            "{name}: largest cap A·2π/P² {:.2} with the paper's rule, {:.2} now",
+            worst(&paper),
+            worst(&ours)
+        );
+        let r = topchart::trace::contour::DEFAULT_CAP_ROUNDNESS;
+        assert!(worst(&paper) > 1.1 * r, "{name}: no long cap to shorten");
+        // The bound holds at the bin boundaries where it was measured; the level moves by
+        // at most half a vertex gap from there.
+        assert!(
+            worst(&ours) < 1.02 * r,
+            "{name}: a cap longer than the bound"
+        );
+    }
 }

@@ -4,7 +4,11 @@
 //! into `n` bins and take the first bin boundaries below which `a%` and `b%` of the arc's
 //! vertices lie. Arcs with too few vertices (e.g. between adjacent saddles) use the same
 //! fractions of the value range instead. A level is then moved to the middle of the gap between
-//! the two consecutive vertex values around it, so no vertex lies on a contour.
+//! the two consecutive vertex values around it, so no vertex lies on a contour. The contour
+//! that bounds a cap (the region of an arc's extremum) is moved towards the extremum when the
+//! cap it would make is a long tube rather than a dome ([`ContourOptions::cap_roundness`]):
+//! the spokes that split a cap are as long as the cap, and each shares its chain with a short
+//! piece of the cap's contour.
 //!
 //! The contour of arc `e` at level `c` is the one component of `f⁻¹(c)` inside `e`'s region:
 //! the Reeb sweep is probed for one edge crossing it, and the loop is walked from there
@@ -17,11 +21,14 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::field::SimpleFunction;
+use crate::mesh::trimesh::{cross, norm, sub};
 use crate::mesh::{EditError, TriMesh, VertexId};
+use crate::topology::reeb::ReebPlace;
 use crate::topology::{CriticalKind, ReebError, ReebGraph, classify};
 
 /// Options of the coarse chartification contours. Defaults: `a = 15`, `b = 85`, `bins = 30`,
-/// `snap = 0.05`, `min_arc_vertices = 8`.
+/// `snap = 0.05`, `min_arc_vertices = 8`, `cap_roundness = 2.5`
+/// ([`DEFAULT_CAP_ROUNDNESS`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContourOptions {
     /// Percentage of an arc's vertices below the lower contour (paper's `a`).
@@ -34,7 +41,23 @@ pub struct ContourOptions {
     pub snap: f64,
     /// Arcs with fewer vertices place their contours by value instead of by quantile.
     pub min_arc_vertices: usize,
+    /// A cap (the region between an extremum and its arc's contour) is kept no longer than
+    /// this: its area `A` at most `cap_roundness · P² / 2π` for a contour of length `P` (a
+    /// hemisphere has 1, a tube of radius `R` and length `h` closed by one `1 + h/R`). Where
+    /// the `a%` (`b%`) level makes a longer cap, the contour moves towards the extremum to the
+    /// last bin boundary before the first one that exceeds it. `f64::INFINITY`: the paper's
+    /// rule alone.
+    pub cap_roundness: f64,
 }
+
+/// Default [`ContourOptions::cap_roundness`] (a tube at most 1.5 radii long beyond its dome).
+/// The paper's `b = 85%` of a limb's vertices makes horse.ply's hoof cap a tube 8 radii long
+/// split by 8 spokes 13 quad edges long against contour pieces of 0.6: every spoke shares its
+/// chain with a piece, and no count serves both (Hausdorff 2.8% at 6000 and at 20000 quads;
+/// 1.8% and 1.3% with this bound, and its quad stage 3.5 times faster: fewer poor quads to
+/// repair). Bounds 3 to 4 left one inverted quad on horse at the default density (a kite's
+/// flat corner on the contour), 2 made armadillo's and twirl's quads worse.
+pub const DEFAULT_CAP_ROUNDNESS: f64 = 2.5;
 
 impl Default for ContourOptions {
     fn default() -> Self {
@@ -44,6 +67,7 @@ impl Default for ContourOptions {
             bins: 30,
             snap: 0.05,
             min_arc_vertices: 8,
+            cap_roundness: DEFAULT_CAP_ROUNDNESS,
         }
     }
 }
@@ -121,8 +145,108 @@ fn gap_mid(sorted: &[f64], x: f64) -> (f64, usize) {
     }
 }
 
+/// Length of the level set `c` and area below it, per bin boundary, of the arcs that end at an
+/// extremum: `(length[k], area_below[k])` at level `f1 + k·d` of arc `e` (`None` for other
+/// arcs). A face counts for the arc holding at least two of its vertices.
+fn cap_profiles(
+    mesh: &TriMesh,
+    reeb: &ReebGraph,
+    f: &SimpleFunction,
+    bins: usize,
+) -> Vec<Option<(Vec<f64>, Vec<f64>)>> {
+    let is_cap = |a: &crate::topology::ReebArc| {
+        a.lower != a.upper
+            && (reeb.nodes[a.lower as usize].multiplicity == 0
+                || reeb.nodes[a.upper as usize].multiplicity == 0)
+    };
+    let mut out: Vec<Option<(Vec<f64>, Vec<f64>)>> = reeb
+        .arcs
+        .iter()
+        .map(|a| is_cap(a).then(|| (vec![0.0; bins + 1], vec![0.0; bins + 1])))
+        .collect();
+    if out.iter().all(Option::is_none) {
+        return out;
+    }
+    let arc_of = |v: VertexId| match reeb.place.get(v.idx()) {
+        Some(ReebPlace::Arc(a)) => Some(*a as usize),
+        _ => None,
+    };
+    let mut area_bin: Vec<Vec<f64>> = out
+        .iter()
+        .map(|o| {
+            if o.is_some() {
+                vec![0.0; bins + 2]
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
+    for fi in 0..mesh.face_count() {
+        let vs = mesh.face_vertices(crate::mesh::FaceId::new(fi));
+        let arcs = vs.map(arc_of);
+        let a = match arcs {
+            [Some(x), Some(y), _] if x == y => x,
+            [Some(x), _, Some(z)] if x == z => x,
+            [_, Some(y), Some(z)] if y == z => y,
+            _ => continue,
+        };
+        let Some((len, _)) = out[a].as_mut() else {
+            continue;
+        };
+        let arc = &reeb.arcs[a];
+        let f1 = reeb.nodes[arc.lower as usize].value;
+        let f2 = reeb.nodes[arc.upper as usize].value;
+        let d = (f2 - f1) / bins as f64;
+        if !(d > 0.0) {
+            continue;
+        }
+        let p = vs.map(|v| mesh.position(v));
+        let x = vs.map(|v| f.values[v.idx()]);
+        let area = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let centre = (x[0] + x[1] + x[2]) / 3.0;
+        let cb = (((centre - f1) / d).floor().max(0.0) as usize).min(bins + 1);
+        area_bin[a][cb] += area;
+        let lo = x[0].min(x[1]).min(x[2]);
+        let hi = x[0].max(x[1]).max(x[2]);
+        let k0 = (((lo - f1) / d).ceil().max(1.0)) as usize;
+        let k1 = (((hi - f1) / d).floor().min((bins - 1) as f64)).max(0.0) as usize;
+        for (k, l) in len.iter_mut().enumerate().take(k1 + 1).skip(k0) {
+            let c = f1 + d * k as f64;
+            // The two crossings of edges whose ends lie on both sides of `c`.
+            let mut pts = [[0.0; 3]; 2];
+            let mut n = 0;
+            for i in 0..3 {
+                let j = (i + 1) % 3;
+                if (x[i] < c) != (x[j] < c) && n < 2 {
+                    let t = (c - x[i]) / (x[j] - x[i]);
+                    pts[n] = crate::mesh::trimesh::lerp(p[i], p[j], t);
+                    n += 1;
+                }
+            }
+            if n == 2 {
+                *l += norm(sub(pts[1], pts[0]));
+            }
+        }
+    }
+    for (o, bins_area) in out.iter_mut().zip(&area_bin) {
+        if let Some((_, below)) = o.as_mut() {
+            // Area of faces whose centre lies below level k: bins 0..k.
+            let mut acc = 0.0;
+            for k in 0..below.len() {
+                below[k] = acc;
+                acc += bins_area.get(k).copied().unwrap_or(0.0);
+            }
+            let total = bins_area.iter().sum::<f64>();
+            // (`below` stays the area below; the area above is `total - below`.)
+            below.push(total);
+        }
+    }
+    out
+}
+
 /// The two contour levels of every arc and the sweep positions to probe them at.
 pub fn arc_levels(
+    mesh: &TriMesh,
     reeb: &ReebGraph,
     f: &SimpleFunction,
     opts: &ContourOptions,
@@ -130,6 +254,11 @@ pub fn arc_levels(
     let sorted: Vec<f64> = f.order.iter().map(|v| f.values[v.idx()]).collect();
     let per_arc = reeb.arc_vertices(f);
     let bins = opts.bins.max(3);
+    let profiles = if opts.cap_roundness.is_finite() {
+        cap_profiles(mesh, reeb, f, bins)
+    } else {
+        vec![None; reeb.arcs.len()]
+    };
     let mut out = Vec::with_capacity(reeb.arcs.len());
     for (ai, arc) in reeb.arcs.iter().enumerate() {
         let f1 = reeb.nodes[arc.lower as usize].value;
@@ -155,8 +284,61 @@ pub fn arc_levels(
                 ia = ib - 1;
             }
         }
-        let (ca, ka) = gap_mid(&sorted, f1 + d * ia as f64);
-        let (cb, kb) = gap_mid(&sorted, f1 + d * ib as f64);
+        // The levels as positions in bins (fractional where a cap was shortened).
+        let (mut xa, mut xb) = (ia as f64, ib as f64);
+        if let Some((len, below)) = &profiles[ai]
+            && vs.len() >= opts.min_arc_vertices.max(1)
+        {
+            let total = below[bins + 1];
+            let ratio = |area: f64, k: usize| {
+                if len[k] > 0.0 {
+                    area * std::f64::consts::TAU / (len[k] * len[k])
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let r = opts.cap_roundness;
+            // Where the ratio, linear between bin boundaries `k` (round enough, `rk`) and its
+            // neighbour `rn` (not), reaches the bound: a level that moves continuously with
+            // the shape, so a pose or another triangulation does not make it jump a bin.
+            let cross = |rk: f64, rn: f64| {
+                if rn.is_finite() && rn > rk {
+                    ((r - rk) / (rn - rk)).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            };
+            // A minimum's cap lies below the lower contour: when it is too long there, the
+            // contour moves down to where the cap is round enough (the first bin boundary if
+            // it never is).
+            let below_ratio = |k: usize| ratio(below[k], k);
+            if reeb.nodes[arc.lower as usize].multiplicity == 0 && below_ratio(ia) > r {
+                let mut k = ia - 1;
+                while k > 1 && below_ratio(k) > r {
+                    k -= 1;
+                }
+                xa = if below_ratio(k) <= r {
+                    k as f64 + cross(below_ratio(k), below_ratio(k + 1))
+                } else {
+                    1.0
+                };
+            }
+            // A maximum's cap lies above the upper contour.
+            let above_ratio = |k: usize| ratio(total - below[k], k);
+            if reeb.nodes[arc.upper as usize].multiplicity == 0 && above_ratio(ib) > r {
+                let mut k = ib + 1;
+                while k < bins - 1 && above_ratio(k) > r {
+                    k += 1;
+                }
+                xb = if above_ratio(k) <= r {
+                    k as f64 - cross(above_ratio(k), above_ratio(k - 1))
+                } else {
+                    (bins - 1) as f64
+                };
+            }
+        }
+        let (ca, ka) = gap_mid(&sorted, f1 + d * xa);
+        let (cb, kb) = gap_mid(&sorted, f1 + d * xb);
         let (ca, cb) = if ka == kb {
             // Both in one gap (an arc with no vertex between the levels): thirds of the gap.
             let lo = sorted[ka];
@@ -177,7 +359,7 @@ pub fn contour_specs(
     reeb: &ReebGraph,
     opts: &ContourOptions,
 ) -> Result<Vec<ContourSpec>, ContourError> {
-    let levels = arc_levels(reeb, f, opts);
+    let levels = arc_levels(mesh, reeb, f, opts);
     let mut probes: Vec<(u32, u32, usize)> = Vec::new();
     for (arc, l) in levels.iter().enumerate() {
         // Self-loop arcs of degenerate saddles carry no contour.
