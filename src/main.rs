@@ -325,7 +325,9 @@ struct LayoutArgs {
     /// Caps (the charts around an extremum) no longer than R: a cap's area at most R·P²/2π
     /// for its contour of length P (a hemisphere is 1, a tube of radius r and length h closed
     /// by one is 1 + h/r); where --a/--b make a longer cap, its contour moves towards the
-    /// extremum. `inf`: --a/--b alone.
+    /// extremum. Default inf (--a/--b alone); 2.5 suits shapes with limbs at high densities
+    /// (horse.ply at 20000 quads: Hausdorff 2.8% -> 1.3%, but angles 2-3 degrees further from
+    /// 90 at every density).
     #[arg(
         long = "cap-roundness",
         default_value_t = topchart::trace::contour::DEFAULT_CAP_ROUNDNESS,

@@ -480,9 +480,10 @@ fn caps_with(m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
 
 /// The cap of horse.ply's maximum (a hind hoof) was, with the paper's `b = 85%` of its arc, a
 /// tube 8 radii long split by spokes 13 quad edges long against contour pieces of 0.6: the
-/// quads missed the hoof by 3% of the diagonal at any density up to 23000 quads. Caps are now
-/// kept to `A ≤ 2.5 P²/2π` (a tube at most 1.5 radii long beyond its dome); the paper's rule
-/// alone still makes the long caps, on horse and on cactus.off.
+/// quads missed the hoof by 3% of the diagonal at any density up to 23000 quads. With
+/// `--cap-roundness 2.5` caps are kept to `A ≤ 2.5 P²/2π` (a tube at most 1.5 radii long
+/// beyond its dome); the paper's rule alone (the default) still makes the long caps, on horse
+/// and on cactus.off.
 #[test]
 fn caps_of_limbs_are_domes_not_tubes() {
     let bound = |a: f64, p: f64| a * std::f64::consts::TAU / (p * p);
@@ -492,14 +493,15 @@ fn caps_of_limbs_are_domes_not_tubes() {
         } else {
             mesh(name)
         };
-        let paper = caps_with(
+        let r = topchart::trace::contour::LIMB_CAP_ROUNDNESS;
+        let paper = caps_with(&m, &ContourOptions::default());
+        let ours = caps_with(
             &m,
             &ContourOptions {
-                cap_roundness: f64::INFINITY,
+                cap_roundness: r,
                 ..Default::default()
             },
         );
-        let ours = caps_with(&m, &ContourOptions::default());
         let worst =
             |caps: &[(f64, f64)]| caps.iter().map(|&(a, p)| bound(a, p)).fold(0.0, f64::max);
         println!(
@@ -507,7 +509,6 @@ fn caps_of_limbs_are_domes_not_tubes() {
             worst(&paper),
             worst(&ours)
         );
-        let r = topchart::trace::contour::DEFAULT_CAP_ROUNDNESS;
         assert!(worst(&paper) > 1.1 * r, "{name}: no long cap to shorten");
         // The bound holds at the bin boundaries where it was measured; the level moves by
         // at most half a vertex gap from there.

@@ -116,6 +116,42 @@ fn repair_at_twice_the_default_density_leaves_few_inverted_quads() {
     }
 }
 
+/// horse.ply's hoof cap (its maximum) is, by the paper's levels, a tube 8 radii long split by
+/// spokes 13 quad edges long: the quads missed the hoof by 2.8% of the diagonal at 6000 quads
+/// (and at 20000). `--cap-roundness 2.5` keeps caps domes: 1.8% at 6000, no inverted quad, and
+/// its quads leave the far point to the ear.
+#[test]
+fn round_caps_sample_the_hoof_at_6000_quads() {
+    let dir = tempdir("remesh-caps");
+    let input = meshes_dir().join("horse.ply");
+    let mut h = Vec::new();
+    for extra in [
+        &["--quads", "6000"][..],
+        &["--quads", "6000", "--cap-roundness", "2.5"],
+    ] {
+        let out = dir.join(format!("h{}", h.len()));
+        let r = remesh(input.to_str().unwrap(), &out, extra);
+        assert_ok(&r, "horse.ply");
+        let rep = quad_check::check_quads(&out, input.to_str().unwrap())
+            .unwrap_or_else(|e| panic!("{e}"));
+        println!(
+            "horse.ply {extra:?}: {} quads, Hausdorff {:.4}, min scaled Jacobian {:.3}",
+            rep.quads, rep.hausdorff, rep.min_scaled_jacobian
+        );
+        h.push(rep);
+    }
+    assert!(
+        h[0].hausdorff > 0.025,
+        "the paper's caps now sample the hoof: update the doc"
+    );
+    assert!(
+        h[1].hausdorff < 0.021,
+        "round caps: Hausdorff {:.4}",
+        h[1].hausdorff
+    );
+    assert!(h[1].min_scaled_jacobian > 0.0);
+}
+
 #[test]
 fn quads_option_lands_within_ten_percent_on_horse() {
     let dir = tempdir("remesh-n");

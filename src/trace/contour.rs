@@ -5,8 +5,8 @@
 //! vertices lie. Arcs with too few vertices (e.g. between adjacent saddles) use the same
 //! fractions of the value range instead. A level is then moved to the middle of the gap between
 //! the two consecutive vertex values around it, so no vertex lies on a contour. The contour
-//! that bounds a cap (the region of an arc's extremum) is moved towards the extremum when the
-//! cap it would make is a long tube rather than a dome ([`ContourOptions::cap_roundness`]):
+//! that bounds a cap (the region of an arc's extremum) can be moved towards the extremum when
+//! the cap it would make is a long tube rather than a dome ([`ContourOptions::cap_roundness`]):
 //! the spokes that split a cap are as long as the cap, and each shares its chain with a short
 //! piece of the cap's contour.
 //!
@@ -27,8 +27,8 @@ use crate::topology::reeb::ReebPlace;
 use crate::topology::{CriticalKind, ReebError, ReebGraph, classify};
 
 /// Options of the coarse chartification contours. Defaults: `a = 15`, `b = 85`, `bins = 30`,
-/// `snap = 0.05`, `min_arc_vertices = 8`, `cap_roundness = 2.5`
-/// ([`DEFAULT_CAP_ROUNDNESS`]).
+/// `snap = 0.05`, `min_arc_vertices = 8`, `cap_roundness = ∞` (off; see
+/// [`LIMB_CAP_ROUNDNESS`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContourOptions {
     /// Percentage of an arc's vertices below the lower contour (paper's `a`).
@@ -44,20 +44,24 @@ pub struct ContourOptions {
     /// A cap (the region between an extremum and its arc's contour) is kept no longer than
     /// this: its area `A` at most `cap_roundness · P² / 2π` for a contour of length `P` (a
     /// hemisphere has 1, a tube of radius `R` and length `h` closed by one `1 + h/R`). Where
-    /// the `a%` (`b%`) level makes a longer cap, the contour moves towards the extremum to the
-    /// last bin boundary before the first one that exceeds it. `f64::INFINITY`: the paper's
-    /// rule alone.
+    /// the `a%` (`b%`) level makes a longer cap, the contour moves towards the extremum to
+    /// where the ratio (measured at the bin boundaries, linear between them) meets the bound.
+    /// `f64::INFINITY` (default): the paper's rule alone.
     pub cap_roundness: f64,
 }
 
-/// Default [`ContourOptions::cap_roundness`] (a tube at most 1.5 radii long beyond its dome).
-/// The paper's `b = 85%` of a limb's vertices makes horse.ply's hoof cap a tube 8 radii long
-/// split by 8 spokes 13 quad edges long against contour pieces of 0.6: every spoke shares its
-/// chain with a piece, and no count serves both (Hausdorff 2.8% at 6000 and at 20000 quads;
-/// 1.8% and 1.3% with this bound, and its quad stage 3.5 times faster: fewer poor quads to
-/// repair). Bounds 3 to 4 left one inverted quad on horse at the default density (a kite's
-/// flat corner on the contour), 2 made armadillo's and twirl's quads worse.
-pub const DEFAULT_CAP_ROUNDNESS: f64 = 2.5;
+/// Default [`ContourOptions::cap_roundness`]: off, the paper's levels.
+pub const DEFAULT_CAP_ROUNDNESS: f64 = f64::INFINITY;
+
+/// A [`ContourOptions::cap_roundness`] for shapes with limbs meshed densely (a tube at most 1.5
+/// radii long beyond its dome). The paper's `b = 85%` of a limb's vertices makes horse.ply's
+/// hoof cap a tube 8 radii long split by 8 spokes 13 quad edges long against contour pieces of
+/// 0.6: every spoke shares its chain with a piece, and no count serves both (Hausdorff 2.8% at
+/// 6000 and at 20000 quads; 1.8% and 1.3% with this bound, and the quad stage 2 to 4 times
+/// faster: fewer poor quads to repair). Not the default: the strips then run down into the
+/// hoof, where the flow lines converge, and the mean angle deviation rises from 13–14° to 16°
+/// at every density (and at 3000 quads the Hausdorff distance gains nothing: the ear is worst).
+pub const LIMB_CAP_ROUNDNESS: f64 = 2.5;
 
 impl Default for ContourOptions {
     fn default() -> Self {
