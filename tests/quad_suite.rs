@@ -177,6 +177,33 @@ fn quads_option_lands_within_ten_percent_on_horse() {
     }
 }
 
+/// Regression: `--quads 3500` gave 3952 quads on horse.ply (+13%): its longest chain runs
+/// through dozens of charts, so one count step moves the total by hundreds of quads and no
+/// edge length lands near 3500. Single chains are now stepped until the total is within 5%.
+#[test]
+fn quads_option_steps_single_chains_to_land_within_five_percent() {
+    use topchart::quad::{Density, QuadOptions, quadrangulate};
+    let m = mesh("horse.ply");
+    let topo = topchart::pipeline::topology(&m, &Default::default()).unwrap();
+    let layout = topchart::chart::build_layout(&m, &topo, &Default::default()).unwrap();
+    for n in [1500usize, 3500, 8000] {
+        let q = quadrangulate(
+            &layout,
+            &QuadOptions {
+                density: Density::Quads(n),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let got = q.mesh.quads.len() as f64;
+        println!("--quads {n}: {got}");
+        assert!(
+            (got - n as f64).abs() <= 0.05 * n as f64,
+            "--quads {n} gave {got}"
+        );
+    }
+}
+
 #[test]
 fn remesh_options_and_errors() {
     let dir = tempdir("remesh-opts");

@@ -495,6 +495,89 @@ impl SideLayout {
         self.update_rects();
     }
 
+    /// Moves the total towards `n` quads by changing single chain counts by one, when the
+    /// counts rounded against edge length `l` ([`SideLayout::set_counts`]) leave it more than
+    /// `tolerance · n` away: a chain whose sides run through many charts changes hundreds of
+    /// quads at once, so the best edge length alone can miss `n` by 12% (horse.ply at 3500
+    /// quads). First the chain whose mean length over `l` was rounded furthest the other way
+    /// (up when there are too few quads, down when too many), among those whose step does not
+    /// overshoot the band `n (1 ± tolerance)`. Returns the number of steps.
+    pub fn adjust_total(&mut self, n: u64, l: f64, tolerance: f64) -> usize {
+        let lo = (n as f64 * (1.0 - tolerance)).ceil() as u64;
+        let hi = (n as f64 * (1.0 + tolerance)).floor() as u64;
+        // Per chain, the charts whose width (x) or height (y) it adds to, with how many sides.
+        let mut uses: Vec<Vec<(usize, u64, u64)>> = vec![Vec::new(); self.chains.len()];
+        for (ci, r) in self.charts.iter().enumerate() {
+            let mut per: std::collections::BTreeMap<usize, (u64, u64)> = Default::default();
+            for (i, &d) in r.dirs.iter().enumerate() {
+                let chain = self.sides[r.sides[i].0 as usize].chain as usize;
+                match d {
+                    0 => per.entry(chain).or_default().0 += 1,
+                    1 => per.entry(chain).or_default().1 += 1,
+                    _ => {}
+                }
+            }
+            for (chain, (dx, dy)) in per {
+                if let Some(u) = uses.get_mut(chain) {
+                    u.push((ci, dx, dy));
+                }
+            }
+        }
+        let mut size: Vec<[u64; 2]> = self.charts.iter().map(|r| r.size).collect();
+        let mut counts: Vec<u64> = self.chains.iter().map(|c| c.count).collect();
+        let mut total = self.total_quads();
+        // Quads added by changing chain `c` by `step` (±1).
+        let delta = |size: &[[u64; 2]], c: usize, step: i64| -> i64 {
+            uses[c]
+                .iter()
+                .map(|&(ci, dx, dy)| {
+                    let [w, h] = size[ci];
+                    let (w2, h2) = (w as i64 + step * dx as i64, h as i64 + step * dy as i64);
+                    w2 * h2 - (w * h) as i64
+                })
+                .sum()
+        };
+        let mut steps = 0;
+        while (total < lo || total > hi) && steps < self.chains.len() {
+            let up = total < lo;
+            let mut best: Option<(f64, usize, i64)> = None;
+            for (c, chain) in self.chains.iter().enumerate() {
+                if uses[c].is_empty() || (!up && counts[c] <= chain.min_count.max(1)) {
+                    continue;
+                }
+                let d = delta(&size, c, if up { 1 } else { -1 });
+                let after = total as i64 + d;
+                let fits = if up {
+                    d > 0 && after <= hi as i64
+                } else {
+                    d < 0 && after >= lo as i64
+                };
+                if !fits {
+                    continue;
+                }
+                // How far the rounding went the other way (larger: a better candidate).
+                let off = chain.mean_length / l - counts[c] as f64;
+                let score = if up { off } else { -off };
+                if best.is_none_or(|b| score > b.0) {
+                    best = Some((score, c, d));
+                }
+            }
+            let Some((_, c, d)) = best else { break };
+            let step: i64 = if up { 1 } else { -1 };
+            for &(ci, dx, dy) in &uses[c] {
+                size[ci][0] = (size[ci][0] as i64 + step * dx as i64) as u64;
+                size[ci][1] = (size[ci][1] as i64 + step * dy as i64) as u64;
+            }
+            counts[c] = (counts[c] as i64 + step) as u64;
+            total = (total as i64 + d) as u64;
+            steps += 1;
+        }
+        if steps > 0 {
+            self.set_chain_counts(&counts);
+        }
+        steps
+    }
+
     fn update_rects(&mut self) {
         let counts: Vec<u64> = self
             .sides

@@ -77,6 +77,11 @@ pub struct QuadOptions {
     pub refine_rounds: usize,
 }
 
+/// With `--quads N` (and no count refinement), the counts rounded at the best edge length are
+/// moved chain by chain until the total lies within this share of `N` (where the layout allows):
+/// see [`crate::chart::sides::SideLayout::adjust_total`].
+pub const QUADS_TOLERANCE: f64 = 0.05;
+
 /// Default [`QuadOptions::refine_rounds`].
 pub const DEFAULT_REFINE_ROUNDS: usize = 0;
 
@@ -194,6 +199,9 @@ pub fn quadrangulate(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulat
         }
     };
     sides.set_counts(edge_length);
+    if let (Density::Quads(n), None) = (opts.density, target) {
+        sides.adjust_total(n as u64, edge_length, QUADS_TOLERANCE);
+    }
     let check_total = |sides: &SideLayout| {
         let total = sides.total_quads();
         if total > MAX_QUADS {
