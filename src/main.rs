@@ -258,7 +258,9 @@ struct QuadArgs {
         allow_negative_numbers = true
     )]
     edge_length: Option<f64>,
-    /// Aim at about N quads (the edge length is searched). Default: 3000.
+    /// Aim at about N quads: the edge length is searched, then single chains of opposite sides
+    /// are stepped by one until the total is within 5% of N (where the layout allows: every
+    /// chain has at least one interval). Default: 3000.
     #[arg(long, value_name = "N")]
     quads: Option<usize>,
     /// Steps of tangential relaxation reprojected onto the input surface (layout corners
