@@ -22,41 +22,34 @@ fn main() {
         eprintln!("usage: quad_diag MESH [--quads N] [options: see the source]");
         return;
     };
-    let n = args
-        .iter()
-        .position(|a| a == "--quads")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(topchart::quad::DEFAULT_QUADS);
+    // The value after option `name`, if given and parsable.
+    fn value<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|s| s.parse().ok())
+    }
+    let n = value(&args, "--quads").unwrap_or(topchart::quad::DEFAULT_QUADS);
     let input = pipeline::load(path, false).expect("load");
     let mut cfg = FieldConfig::default();
     if args.iter().any(|a| a == "--diameter") {
         cfg.field.extrema = topchart::field::fields::ExtremaRule::Diameter;
     }
-    let num = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|s| s.parse::<f64>().ok())
-    };
-    if let (Some(p), Some(k)) = (num("--prominence"), num("--tips")) {
+    if let (Some(prominence), Some(max_tips)) =
+        (value(&args, "--prominence"), value(&args, "--tips"))
+    {
         cfg.field.extrema = topchart::field::fields::ExtremaRule::Tips {
-            max_tips: k as usize,
-            prominence: p,
+            max_tips,
+            prominence,
         };
     }
     let topo = pipeline::topology(&input.mesh, &cfg).expect("topology");
     let mut lopts = topchart::chart::LayoutOptions::default();
-    if let Some(d) = num("--d") {
+    if let Some(d) = value(&args, "--d") {
         lopts.d = d;
     }
     let layout = topchart::chart::build_layout(&input.mesh, &topo, &lopts).expect("layout");
-    let stretch = args
-        .iter()
-        .position(|a| a == "--stretch")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(topchart::quad::DEFAULT_STRETCH_ITERATIONS);
+    let stretch = value(&args, "--stretch").unwrap_or(topchart::quad::DEFAULT_STRETCH_ITERATIONS);
     let opts = QuadOptions {
         density: Density::Quads(n),
         stretch_iterations: stretch,

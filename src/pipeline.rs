@@ -311,12 +311,12 @@ fn topology_of_field(
 
 /// Factors of the persistence threshold a layout is retried with, in order, when it fails on
 /// a simplified field. Cancelling an extremum–saddle pair fills the extremum's basin up to the
-/// saddle (module [`simplify`](mod@crate::topology::simplify)): the plateau then drains through that one
-/// vertex, every flow path into it has to pass there, and a second path is blocked (property
-/// seeds 7129, 7470 and 7663, and eight.off with `--field height:y`, failed so at 1%; they
-/// succeed at 0.5% or 0.25%, with more charts; seed 14054's blocking basin has a persistence
-/// between 0.1% and 0.25%, so it succeeds at 0.1%). The last retry does not simplify at all:
-/// many small charts rather than no layout.
+/// saddle (module [`simplify`](mod@crate::topology::simplify)): the plateau then drains
+/// through that one vertex, every flow path into it has to pass there, and a second path is
+/// blocked (property seeds 7129, 7470 and 7663, and eight.off with `--field height:y`, failed
+/// so at 1%; they succeed at 0.5% or 0.25%, with more charts; seed 14054's blocking basin has a
+/// persistence between 0.1% and 0.25%, so it succeeds at 0.1%). The last retry does not
+/// simplify at all: many small charts rather than no layout.
 pub const PERSISTENCE_RETRIES: [f64; 4] = [0.5, 0.25, 0.1, 0.0];
 
 /// A layout of `topo` (simplified at persistence `eps`) with `opts` ([`build_layout`]); when

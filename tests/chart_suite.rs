@@ -6,6 +6,7 @@ use common::*;
 use topchart::chart::curves::{CurveKind, Curves};
 use topchart::chart::regions::Regions;
 use topchart::mesh::TriMesh;
+use topchart::mesh::trimesh::{norm, sub};
 use topchart::pipeline::{FieldConfig, topology};
 use topchart::trace::contour::{ContourOptions, contour_specs, embed_contours};
 
@@ -17,26 +18,44 @@ fn min_area_ratio(m: &TriMesh) -> f64 {
         / mean
 }
 
+/// `m` (named `name` in messages) with the contours of its default field placed by `opts`
+/// embedded: the refined mesh, the topology, the contours and the regions they cut.
+fn embedded_contours(
+    name: &str,
+    m: &TriMesh,
+    opts: &ContourOptions,
+) -> (
+    TriMesh,
+    topchart::pipeline::Topology,
+    Vec<topchart::trace::contour::Contour>,
+    Regions,
+) {
+    let mut m = m.clone();
+    let t = topology(&m, &FieldConfig::default()).unwrap();
+    let specs = contour_specs(&m, &t.function, &t.reeb, opts).unwrap();
+    m.set_attribute("f", t.function.values.clone()).unwrap();
+    let contours =
+        embed_contours(&mut m, "f", &specs, opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut curves = Curves::new(&m);
+    for (i, c) in contours.iter().enumerate() {
+        curves.add(c.vertices.clone(), true, CurveKind::Contour(i as u32));
+    }
+    let regions = Regions::compute(&m, &curves);
+    (m, t, contours, regions)
+}
+
 #[test]
 fn contours_cut_the_surface_into_reeb_regions() {
     for g in GOOD {
-        let mut m = mesh(g.file);
-        let t = topology(&m, &FieldConfig::default()).unwrap();
-        let opts = ContourOptions::default();
-        let specs = contour_specs(&m, &t.function, &t.reeb, &opts).unwrap();
-        let before = min_area_ratio(&m);
-        m.set_attribute("f", t.function.values.clone()).unwrap();
-        let contours = embed_contours(&mut m, "f", &specs, &opts)
-            .unwrap_or_else(|e| panic!("{}: {e}", g.file));
+        let m0 = mesh(g.file);
+        let before = min_area_ratio(&m0);
+        let (m, t, contours, regions) = embedded_contours(g.file, &m0, &ContourOptions::default());
         m.validate().unwrap();
         let after = min_area_ratio(&m);
         assert!(after > 0.0, "{}: zero-area triangle", g.file);
-        let mut curves = Curves::new(&m);
         for (i, c) in contours.iter().enumerate() {
             assert!(c.vertices.len() >= 3, "{}: contour {i} too short", g.file);
-            curves.add(c.vertices.clone(), true, CurveKind::Contour(i as u32));
         }
-        let regions = Regions::compute(&m, &curves);
         let arcs = t.reeb.arcs.iter().filter(|a| a.lower != a.upper).count();
         assert_eq!(
             regions.len(),
@@ -437,19 +456,10 @@ fn horse_height_along_its_legs_has_room_for_every_rhombus() {
     layout_check::check_layout(&out, Some(&input)).unwrap_or_else(|e| panic!("{e}"));
 }
 
-/// Area and contour length of the cap regions (the Reeb regions around extrema) of `m` with
-/// contours placed by `opts`: `(area, length)` per extremum.
-fn caps_with(m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
-    let mut m = m.clone();
-    let t = topology(&m, &FieldConfig::default()).unwrap();
-    let specs = contour_specs(&m, &t.function, &t.reeb, opts).unwrap();
-    m.set_attribute("f", t.function.values.clone()).unwrap();
-    let contours = embed_contours(&mut m, "f", &specs, opts).unwrap();
-    let mut curves = Curves::new(&m);
-    for (i, c) in contours.iter().enumerate() {
-        curves.add(c.vertices.clone(), true, CurveKind::Contour(i as u32));
-    }
-    let regions = Regions::compute(&m, &curves);
+/// Area and contour length of the cap regions (the Reeb regions around extrema) of `m` (named
+/// `name`) with contours placed by `opts`: `(area, length)` per extremum.
+fn caps_with(name: &str, m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
+    let (m, t, _, regions) = embedded_contours(name, m, opts);
     t.reeb
         .nodes
         .iter()
@@ -468,10 +478,7 @@ fn caps_with(m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
             let length: f64 = regions
                 .boundary(&m, r)
                 .iter()
-                .map(|&h| {
-                    let (a, b) = (m.position(m.from(h)), m.position(m.to(h)));
-                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-                })
+                .map(|&h| norm(sub(m.position(m.from(h)), m.position(m.to(h)))))
                 .sum();
             (area, length)
         })
@@ -488,14 +495,11 @@ fn caps_with(m: &TriMesh, opts: &ContourOptions) -> Vec<(f64, f64)> {
 fn caps_of_limbs_are_domes_not_tubes() {
     let bound = |a: f64, p: f64| a * std::f64::consts::TAU / (p * p);
     for name in ["horse.ply", "cactus.off"] {
-        let m = if name.starts_with("builtin:") {
-            topchart::pipeline::load(name, false).unwrap().mesh
-        } else {
-            mesh(name)
-        };
+        let m = mesh(name);
         let r = topchart::trace::contour::LIMB_CAP_ROUNDNESS;
-        let paper = caps_with(&m, &ContourOptions::default());
+        let paper = caps_with(name, &m, &ContourOptions::default());
         let ours = caps_with(
+            name,
             &m,
             &ContourOptions {
                 cap_roundness: r,
@@ -505,7 +509,7 @@ fn caps_of_limbs_are_domes_not_tubes() {
         let worst =
             |caps: &[(f64, f64)]| caps.iter().map(|&(a, p)| bound(a, p)).fold(0.0, f64::max);
         println!(
-            "{name}: largest cap A·2π/P² {:.2} with the paper's rule, {:.2} now",
+            "{name}: largest cap A·2π/P² {:.2} with the paper's rule, {:.2} with roundness {r}",
             worst(&paper),
             worst(&ours)
         );

@@ -495,6 +495,24 @@ impl SideLayout {
         self.update_rects();
     }
 
+    /// Where every chain sets a rectangle dimension: per chain, `(chart, axis)` for each of its
+    /// sides that is a bottom (axis 0, width) or right (axis 1, height) side of a chart, in
+    /// chart order.
+    pub fn chain_uses(&self) -> Vec<Vec<(usize, usize)>> {
+        let mut uses: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.chains.len()];
+        for (ci, r) in self.charts.iter().enumerate() {
+            for (i, &d) in r.dirs.iter().enumerate() {
+                if d <= 1 {
+                    let chain = self.sides[r.sides[i].0 as usize].chain as usize;
+                    if let Some(u) = uses.get_mut(chain) {
+                        u.push((ci, d as usize));
+                    }
+                }
+            }
+        }
+        uses
+    }
+
     /// Moves the total towards `n` quads by changing single chain counts by one, when the
     /// counts rounded against edge length `l` ([`SideLayout::set_counts`]) leave it more than
     /// `tolerance · n` away: a chain whose sides run through many charts changes hundreds of
@@ -505,23 +523,22 @@ impl SideLayout {
     pub fn adjust_total(&mut self, n: u64, l: f64, tolerance: f64) -> usize {
         let lo = (n as f64 * (1.0 - tolerance)).ceil() as u64;
         let hi = (n as f64 * (1.0 + tolerance)).floor() as u64;
-        // Per chain, the charts whose width (x) or height (y) it adds to, with how many sides.
-        let mut uses: Vec<Vec<(usize, u64, u64)>> = vec![Vec::new(); self.chains.len()];
-        for (ci, r) in self.charts.iter().enumerate() {
-            let mut per: std::collections::BTreeMap<usize, (u64, u64)> = Default::default();
-            for (i, &d) in r.dirs.iter().enumerate() {
-                let chain = self.sides[r.sides[i].0 as usize].chain as usize;
-                match d {
-                    0 => per.entry(chain).or_default().0 += 1,
-                    1 => per.entry(chain).or_default().1 += 1,
-                    _ => {}
+        // Per chain, the charts whose width and height it adds to, with how many sides each
+        // (a chain's uses of one chart are consecutive).
+        let mut uses: Vec<Vec<(usize, [u64; 2])>> = Vec::with_capacity(self.chains.len());
+        for u in self.chain_uses() {
+            let mut per: Vec<(usize, [u64; 2])> = Vec::new();
+            for (ci, axis) in u {
+                match per.last_mut() {
+                    Some(l) if l.0 == ci => l.1[axis] += 1,
+                    _ => {
+                        let mut k = [0; 2];
+                        k[axis] = 1;
+                        per.push((ci, k));
+                    }
                 }
             }
-            for (chain, (dx, dy)) in per {
-                if let Some(u) = uses.get_mut(chain) {
-                    u.push((ci, dx, dy));
-                }
-            }
+            uses.push(per);
         }
         let mut size: Vec<[u64; 2]> = self.charts.iter().map(|r| r.size).collect();
         let mut counts: Vec<u64> = self.chains.iter().map(|c| c.count).collect();
@@ -530,7 +547,7 @@ impl SideLayout {
         let delta = |size: &[[u64; 2]], c: usize, step: i64| -> i64 {
             uses[c]
                 .iter()
-                .map(|&(ci, dx, dy)| {
+                .map(|&(ci, [dx, dy])| {
                     let [w, h] = size[ci];
                     let (w2, h2) = (w as i64 + step * dx as i64, h as i64 + step * dy as i64);
                     w2 * h2 - (w * h) as i64
@@ -564,7 +581,7 @@ impl SideLayout {
             }
             let Some((_, c, d)) = best else { break };
             let step: i64 = if up { 1 } else { -1 };
-            for &(ci, dx, dy) in &uses[c] {
+            for &(ci, [dx, dy]) in &uses[c] {
                 size[ci][0] = (size[ci][0] as i64 + step * dx as i64) as u64;
                 size[ci][1] = (size[ci][1] as i64 + step * dy as i64) as u64;
             }

@@ -144,17 +144,7 @@ pub fn chain_errors(mesh: &TriMesh, sides: &SideLayout, maps: &[ChartMap]) -> Ve
 /// Raises chain counts greedily (largest predicted error first) while the total stays at
 /// most `target` quads. Returns whether a count changed.
 pub fn refine(sides: &mut SideLayout, errors: &[f64], target: u64) -> bool {
-    // Where every chain sets a rectangle dimension: (chart, axis) per bottom (x) or right (y)
-    // side of the chain.
-    let mut uses: Vec<Vec<(usize, usize)>> = vec![Vec::new(); sides.chains.len()];
-    for (ci, r) in sides.charts.iter().enumerate() {
-        for (i, &d) in r.dirs.iter().enumerate() {
-            if d <= 1 {
-                let chain = sides.sides[r.sides[i].0 as usize].chain as usize;
-                uses[chain].push((ci, d as usize));
-            }
-        }
-    }
+    let uses = sides.chain_uses();
     let mut size: Vec<[u64; 2]> = sides.charts.iter().map(|r| r.size).collect();
     let mut counts: Vec<u64> = sides.chains.iter().map(|c| c.count).collect();
     let mut total: u64 = size.iter().map(|s| s[0] * s[1]).sum();

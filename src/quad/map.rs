@@ -853,7 +853,7 @@ mod tests {
             tris.push([b[0], b[3], b[2]]);
         }
         // Walls between the top's boundary and the bottom's.
-        for (a, b) in walls {
+        for &(a, b) in &walls {
             let (a2, b2) = (bottom[&grid_of[&a]], bottom[&grid_of[&b]]);
             tris.push([b, a, a2]);
             tris.push([b, a2, b2]);
@@ -863,20 +863,9 @@ mod tests {
         let bottom_faces: Vec<FaceId> = (n_top as u32..mesh.face_count() as u32)
             .map(FaceId)
             .collect();
-        // The top's boundary loop, counter-clockwise seen from above, from corner (0, 0).
-        let mut next: HashMap<u32, u32> = HashMap::new();
-        let mut directed = std::collections::HashSet::new();
-        for &f in &top_faces {
-            let v = mesh.face_vertices(f);
-            for k in 0..3 {
-                directed.insert((v[k].0, v[(k + 1) % 3].0));
-            }
-        }
-        for &(a, b) in &directed {
-            if !directed.contains(&(b, a)) {
-                next.insert(a, b);
-            }
-        }
+        // The top's boundary loop (its unpaired half-edges, the walls' tops; the soup's vertex
+        // numbers are the mesh's), counter-clockwise seen from above, from corner (0, 0).
+        let next: HashMap<u32, u32> = walls.iter().copied().collect();
         let corners = [(0, 0), (40, 0), (40, 10), (0, 10)].map(|p| VertexId(top[&p]));
         let mut boundary = vec![corners[0]];
         while let Some(&n) = next.get(&boundary[boundary.len() - 1].0) {

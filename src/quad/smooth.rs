@@ -193,7 +193,7 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
     };
     let mut best: Option<((usize, f64), QuadMesh)> = None;
     let keep_best = |best: &mut Option<((usize, f64), QuadMesh)>, m: QuadMesh| {
-        let key = (inverted_quads(&m), min_scaled_jacobian(&m));
+        let key = inverted_and_smallest(&m);
         if best
             .as_ref()
             .is_none_or(|(b, _)| key.0 < b.0 || (key.0 == b.0 && key.1 > b.1))
@@ -213,22 +213,21 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
         .count()
 }
 
-/// Quads of a quad mesh whose [`quad_min_scaled_jacobian`] is at most 0.
-pub fn inverted_quads(quads: &QuadMesh) -> usize {
-    quads
-        .quads
-        .iter()
-        .filter(|q| quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])) <= 0.0)
-        .count()
-}
-
-/// Smallest [`quad_min_scaled_jacobian`] of a quad mesh (+∞ without quads).
-pub fn min_scaled_jacobian(quads: &QuadMesh) -> f64 {
+/// How many quads of a quad mesh have a [`quad_min_scaled_jacobian`] of at most 0, and the
+/// smallest one ([`min_scaled_jacobian`]), in one pass.
+pub fn inverted_and_smallest(quads: &QuadMesh) -> (usize, f64) {
     quads
         .quads
         .iter()
         .map(|q| quad_min_scaled_jacobian(&q.map(|i| quads.positions[i as usize])))
-        .fold(f64::INFINITY, f64::min)
+        .fold((0, f64::INFINITY), |(n, m), sj| {
+            (n + usize::from(sj <= 0.0), m.min(sj))
+        })
+}
+
+/// Smallest [`quad_min_scaled_jacobian`] of a quad mesh (+∞ without quads).
+pub fn min_scaled_jacobian(quads: &QuadMesh) -> f64 {
+    inverted_and_smallest(quads).1
 }
 
 /// Repairs poorly shaped quads: every non-corner vertex of a quad whose quality (`metric`)

@@ -21,8 +21,8 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::field::SimpleFunction;
-use crate::mesh::trimesh::{cross, norm, sub};
-use crate::mesh::{EditError, TriMesh, VertexId};
+use crate::mesh::trimesh::{lerp, norm, sub};
+use crate::mesh::{EditError, FaceId, TriMesh, VertexId};
 use crate::topology::reeb::ReebPlace;
 use crate::topology::{CriticalKind, ReebError, ReebGraph, classify};
 
@@ -186,7 +186,8 @@ fn cap_profiles(
         })
         .collect();
     for fi in 0..mesh.face_count() {
-        let vs = mesh.face_vertices(crate::mesh::FaceId::new(fi));
+        let face = FaceId::new(fi);
+        let vs = mesh.face_vertices(face);
         let arcs = vs.map(arc_of);
         let a = match arcs {
             [Some(x), Some(y), _] if x == y => x,
@@ -206,7 +207,7 @@ fn cap_profiles(
         }
         let p = vs.map(|v| mesh.position(v));
         let x = vs.map(|v| f.values[v.idx()]);
-        let area = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let area = mesh.face_area(face);
         let centre = (x[0] + x[1] + x[2]) / 3.0;
         let cb = (((centre - f1) / d).floor().max(0.0) as usize).min(bins + 1);
         area_bin[a][cb] += area;
@@ -223,7 +224,7 @@ fn cap_profiles(
                 let j = (i + 1) % 3;
                 if (x[i] < c) != (x[j] < c) && n < 2 {
                     let t = (c - x[i]) / (x[j] - x[i]);
-                    pts[n] = crate::mesh::trimesh::lerp(p[i], p[j], t);
+                    pts[n] = lerp(p[i], p[j], t);
                     n += 1;
                 }
             }
