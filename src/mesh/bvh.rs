@@ -410,6 +410,23 @@ impl Bvh {
         self.closest_from(p, self.slot_of.get(hint).map(|&s| s as usize))
     }
 
+    /// The closest point on the triangles to `p` among those strictly closer than
+    /// `bound_squared` (a squared distance), if any: e.g. to check a closest point found
+    /// locally ([`crate::mesh::descend`]) against the whole set. The tighter the bound, the
+    /// fewer boxes are opened.
+    pub fn closest_below(&self, p: [f64; 3], bound_squared: f64) -> Option<Closest> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let (slot, point, d2) = self.search(p, usize::MAX, [0.0; 3], bound_squared);
+        let &t = self.order.get(slot)?;
+        Some(Closest {
+            triangle: t as usize,
+            point,
+            distance_squared: d2,
+        })
+    }
+
     fn closest_from(&self, p: [f64; 3], start: Option<usize>) -> Option<Closest> {
         if self.tris.is_empty() {
             return None;
@@ -428,47 +445,7 @@ impl Bvh {
                 (best_slot, best_point, best_d2) = (k, q, d2);
             }
         }
-        let mut stack: Stack<(u32, f64)> = Stack::new((0, 0.0));
-        while let Some((ni, dmin)) = stack.pop() {
-            if dmin >= best_d2 {
-                continue;
-            }
-            let n = self.nodes[ni as usize];
-            if n.count > 0 {
-                let start = n.start as usize;
-                let leaf = &self.tris[start..start + n.count as usize];
-                for (k, t) in leaf.iter().enumerate() {
-                    let q = closest_point_on_triangle(p, t);
-                    let d = sub(q, p);
-                    let d2 = dot(d, d);
-                    if d2 < best_d2 {
-                        best_slot = start + k;
-                        best_point = q;
-                        best_d2 = d2;
-                    }
-                }
-            } else {
-                let (l, r) = (n.start, n.start + 1);
-                let dl = box_distance_squared(
-                    &self.nodes[l as usize].lo,
-                    &self.nodes[l as usize].hi,
-                    &p,
-                );
-                let dr = box_distance_squared(
-                    &self.nodes[r as usize].lo,
-                    &self.nodes[r as usize].hi,
-                    &p,
-                );
-                // Visit the nearer child first (pushed last).
-                if dl < dr {
-                    stack.push((r, dr));
-                    stack.push((l, dl));
-                } else {
-                    stack.push((l, dl));
-                    stack.push((r, dr));
-                }
-            }
-        }
+        let (best_slot, best_point, best_d2) = self.search(p, best_slot, best_point, best_d2);
         // No triangle closer than infinity (NaN distances): triangle 0's first point, as
         // ever.
         Some(match self.order.get(best_slot) {
@@ -518,11 +495,85 @@ impl Bvh {
         }
         false
     }
+    /// The tree search from a best-so-far (leaf slot, point, squared distance; slot
+    /// `usize::MAX` for none): the best of it and every triangle strictly closer.
+    fn search(
+        &self,
+        p: [f64; 3],
+        mut best_slot: usize,
+        mut best_point: [f64; 3],
+        mut best_d2: f64,
+    ) -> (usize, [f64; 3], f64) {
+        let mut stack: Stack<(u32, f64)> = Stack::new((0, 0.0));
+        while let Some((ni, dmin)) = stack.pop() {
+            if dmin >= best_d2 {
+                continue;
+            }
+            let n = self.nodes[ni as usize];
+            if n.count > 0 {
+                let start = n.start as usize;
+                let leaf = &self.tris[start..start + n.count as usize];
+                for (k, t) in leaf.iter().enumerate() {
+                    let q = closest_point_on_triangle(p, t);
+                    let d = sub(q, p);
+                    let d2 = dot(d, d);
+                    if d2 < best_d2 {
+                        best_slot = start + k;
+                        best_point = q;
+                        best_d2 = d2;
+                    }
+                }
+            } else {
+                let (l, r) = (n.start, n.start + 1);
+                let dl = box_distance_squared(
+                    &self.nodes[l as usize].lo,
+                    &self.nodes[l as usize].hi,
+                    &p,
+                );
+                let dr = box_distance_squared(
+                    &self.nodes[r as usize].lo,
+                    &self.nodes[r as usize].hi,
+                    &p,
+                );
+                // Visit the nearer child first (pushed last).
+                if dl < dr {
+                    stack.push((r, dr));
+                    stack.push((l, dl));
+                } else {
+                    stack.push((l, dl));
+                    stack.push((r, dr));
+                }
+            }
+        }
+        (best_slot, best_point, best_d2)
+    }
 }
 
 /// The point of triangle `t` closest to `p` (exact, handles degenerate triangles).
 #[inline]
 pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
+    closest_point_on_triangle_region(p, t).0
+}
+
+/// Where on a triangle its closest point to a query lies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TriangleRegion {
+    /// Inside the triangle (or anywhere on a degenerate one).
+    Inside,
+    /// On corner `k` (0, 1, 2 in the triangle's order).
+    Corner(u8),
+    /// On the edge from corner `k` to corner `k + 1` (mod 3), between its ends.
+    Edge(u8),
+}
+
+/// [`closest_point_on_triangle`], and which part of the triangle (corner, edge, inside) the
+/// point lies on — the same point, by the same arithmetic.
+#[inline]
+pub fn closest_point_on_triangle_region(
+    p: [f64; 3],
+    t: &[[f64; 3]; 3],
+) -> ([f64; 3], TriangleRegion) {
+    use TriangleRegion::{Corner, Edge, Inside};
     let [a, b, c] = *t;
     let ab = sub(b, a);
     let ac = sub(c, a);
@@ -530,37 +581,37 @@ pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
     let d1 = dot(ab, ap);
     let d2 = dot(ac, ap);
     if d1 <= 0.0 && d2 <= 0.0 {
-        return a;
+        return (a, Corner(0));
     }
     let bp = sub(p, b);
     let d3 = dot(ab, bp);
     let d4 = dot(ac, bp);
     if d3 >= 0.0 && d4 <= d3 {
-        return b;
+        return (b, Corner(1));
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
         let den = d1 - d3;
         let v = if den > 0.0 { d1 / den } else { 0.0 };
-        return add(a, scale(ab, v));
+        return (add(a, scale(ab, v)), Edge(0));
     }
     let cp = sub(p, c);
     let d5 = dot(ab, cp);
     let d6 = dot(ac, cp);
     if d6 >= 0.0 && d5 <= d6 {
-        return c;
+        return (c, Corner(2));
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
         let den = d2 - d6;
         let w = if den > 0.0 { d2 / den } else { 0.0 };
-        return add(a, scale(ac, w));
+        return (add(a, scale(ac, w)), Edge(2));
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let den = (d4 - d3) + (d5 - d6);
         let w = if den > 0.0 { (d4 - d3) / den } else { 0.0 };
-        return add(b, scale(sub(c, b), w));
+        return (add(b, scale(sub(c, b), w)), Edge(1));
     }
     let den = va + vb + vc;
     if !(den > 0.0) {
@@ -582,11 +633,11 @@ pub fn closest_point_on_triangle(p: [f64; 3], t: &[[f64; 3]; 3]) -> [f64; 3] {
                 best = q;
             }
         }
-        return best;
+        return (best, Inside);
     }
     let v = vb / den;
     let w = vc / den;
-    add(a, add(scale(ab, v), scale(ac, w)))
+    (add(a, add(scale(ab, v), scale(ac, w))), Inside)
 }
 
 #[cfg(test)]

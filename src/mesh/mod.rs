@@ -9,10 +9,12 @@
 //! - [`stats`]: the numbers `topchart info` prints.
 //! - [`surface_point`]: points on vertices, edges or faces.
 //! - [`bvh`]: closest points on a triangle set.
+//! - [`descend`]: the closest point near a known face, by walking over faces.
 //! - [`shapes`], [`implicit`]: generated shapes (marching tetrahedra for implicit ones).
 
 pub mod build;
 pub mod bvh;
+pub mod descend;
 pub mod edit;
 pub mod ids;
 pub mod implicit;

@@ -9,6 +9,7 @@
 //! value and [`GOOD_JACOBIAN`], so smoothing never inverts or degrades the worst element it touches.
 
 use crate::mesh::bvh::Bvh;
+use crate::mesh::descend::closest_by_descent;
 use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
 use crate::mesh::{FaceId, TriMesh};
 
@@ -138,6 +139,14 @@ pub const UNTANGLE_STEPS: usize = 24;
 /// Sweeps of [`untangle`] at most.
 pub const UNTANGLE_SWEEPS: usize = 20;
 
+/// A repair candidate (a step of length `h` off a vertex) is projected onto the surface by
+/// descent from the vertex's face; where the point found is further than `DESCENT_TRUST · h`
+/// from the candidate, the tree search over the charts' faces checks it (0.05 changed
+/// twirl.off's repair at the default density, 0.02 at 6000 quads; 0.01 and 0.005 gave the
+/// tree's results on the 13 shared meshes at 3000, 6000 and 20000 quads, in 0.5–0.9 of the
+/// time).
+pub const DESCENT_TRUST: f64 = 0.01;
+
 /// What [`untangle`] maximizes per quad.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RepairMetric {
@@ -258,8 +267,13 @@ pub fn untangle_with(
 
 /// What every repair run of one quad mesh shares: the surface of the charts holding poor
 /// quads (closest points), adjacency, the reference normals and how far vertices may move.
-struct Repair {
+struct Repair<'a> {
+    surface: &'a TriMesh,
     bvh: Bvh,
+    /// The surface face of every triangle of `bvh`, and its unit normal.
+    face_ids: Vec<FaceId>,
+    /// Whether each face of the surface is one of `face_ids`.
+    in_set: Vec<bool>,
     normals: Vec<[f64; 3]>,
     nbrs: Vec<Vec<u32>>,
     around: Vec<Vec<u32>>,
@@ -269,9 +283,9 @@ struct Repair {
     reach: Vec<f64>,
 }
 
-impl Repair {
+impl<'a> Repair<'a> {
     /// `None` if no quad is poor.
-    fn new(quads: &QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> Option<Self> {
+    fn new(quads: &QuadMesh, surface: &'a TriMesh, chart_faces: &[Vec<FaceId>]) -> Option<Self> {
         // Charts with a poor quad (own normal only: cheap, before any search structure).
         let mut poor: std::collections::BTreeSet<u32> = std::collections::BTreeSet::new();
         for (qi, q) in quads.quads.iter().enumerate() {
@@ -299,10 +313,20 @@ impl Repair {
                 near.extend(cs.iter().copied());
             }
         }
-        let faces: Vec<[u32; 3]> = near
+        let face_ids: Vec<FaceId> = near
             .iter()
             .filter_map(|&c| chart_faces.get(c as usize))
             .flatten()
+            .copied()
+            .collect();
+        let mut in_set = vec![false; surface.face_count()];
+        for f in &face_ids {
+            if let Some(x) = in_set.get_mut(f.idx()) {
+                *x = true;
+            }
+        }
+        let faces: Vec<[u32; 3]> = face_ids
+            .iter()
             .map(|&f| surface.face_vertices(f).map(|v| v.0))
             .collect();
         let bvh = Bvh::new(surface.positions(), &faces);
@@ -360,7 +384,10 @@ impl Repair {
             })
             .collect();
         Some(Self {
+            surface,
             bvh,
+            face_ids,
+            in_set,
             normals,
             nbrs,
             around,
@@ -374,7 +401,10 @@ impl Repair {
     fn run(&self, quads: &mut QuadMesh, metric: RepairMetric, rule: Acceptance) -> usize {
         let lex = rule == Acceptance::FewerInverted;
         let Self {
+            surface,
             bvh,
+            face_ids,
+            in_set,
             normals,
             nbrs,
             around,
@@ -535,9 +565,13 @@ impl Repair {
                 c = scale(c, 1.0 / nbrs[v].len().max(1) as f64);
                 let mut h = 0.3 * mean_edge;
                 let mut cur = p;
-                // Candidates lie within a few steps of `cur`: their search starts from its
-                // closest triangle.
-                let mut cur_tri = here.triangle;
+                // Candidates lie within a few steps of `cur`: their closest points are found
+                // by descent over the surface from its face (a few point-triangle tests, on
+                // the sheet `v` lies on).
+                let Some(&start_face) = face_ids.get(here.triangle) else {
+                    return moved_count;
+                };
+                let mut cur_tri = start_face;
                 let mut steps = 0;
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
@@ -554,11 +588,33 @@ impl Repair {
                         let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
                         cands.push(add(cur, d));
                     }
-                    let mut step_best: Option<([f64; 3], usize)> = None;
+                    let mut step_best: Option<([f64; 3], FaceId)> = None;
                     for cand in cands {
-                        let Some(q) = bvh.closest_near(cand, cur_tri) else {
+                        // The candidate's closest point on the charts' faces, by descent from
+                        // the vertex's face: where the point found is near the candidate (most
+                        // of the surface), no other face of the charts is nearer unless the
+                        // surface folds back within that distance. Further off (creases,
+                        // folds), or where the descent left the charts, the tree search over
+                        // the charts' faces has the last word.
+                        let Some(mut q) = closest_by_descent(surface, cand, cur_tri) else {
                             continue;
                         };
+                        let inside = in_set.get(q.face.idx()).copied().unwrap_or(false);
+                        if !inside || q.distance_squared > DESCENT_TRUST * DESCENT_TRUST * h * h {
+                            let bound = if inside {
+                                q.distance_squared
+                            } else {
+                                f64::INFINITY
+                            };
+                            if let Some(g) = bvh.closest_below(cand, bound)
+                                && let Some(&f) = face_ids.get(g.triangle)
+                            {
+                                (q.point, q.face, q.distance_squared) =
+                                    (g.point, f, g.distance_squared);
+                            } else if !inside {
+                                continue;
+                            }
+                        }
                         if norm(sub(q.point, origin[v])) > reach[v] {
                             continue;
                         }
@@ -566,7 +622,7 @@ impl Repair {
                         let bound = smallest(&best_q) + 1e-3;
                         if beats(&quads.positions, v, bound, worst(&best_q), &best_q) {
                             local(&quads.positions, v, &mut best_q);
-                            step_best = Some((q.point, q.triangle));
+                            step_best = Some((q.point, q.face));
                         }
                     }
                     match step_best {
