@@ -654,6 +654,31 @@ mod tests {
     }
 
     #[test]
+    fn regions_name_the_part_of_the_triangle_the_point_is_on() {
+        use TriangleRegion::{Corner, Edge, Inside};
+        let t = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let region = |p| closest_point_on_triangle_region(p, &t).1;
+        assert_eq!(region([0.2, 0.2, 5.0]), Inside);
+        assert_eq!(region([-1.0, -1.0, 0.0]), Corner(0));
+        assert_eq!(region([2.0, -0.1, 0.0]), Corner(1));
+        assert_eq!(region([-0.1, 2.0, 0.3]), Corner(2));
+        assert_eq!(region([0.5, -3.0, 1.0]), Edge(0));
+        assert_eq!(region([1.0, 1.0, 0.0]), Edge(1));
+        assert_eq!(region([-2.0, 0.5, 0.0]), Edge(2));
+        for p in [
+            [0.2, 0.2, 5.0],
+            [1.0, 1.0, 0.0],
+            [-2.0, 0.5, 0.0],
+            [2.0, -0.1, 0.0],
+        ] {
+            assert_eq!(
+                closest_point_on_triangle_region(p, &t).0,
+                closest_point_on_triangle(p, &t)
+            );
+        }
+    }
+
+    #[test]
     fn closest_point_regions() {
         let t = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
         let q = closest_point_on_triangle([0.2, 0.2, 5.0], &t);
@@ -738,6 +763,20 @@ mod tests {
             }
         }
         assert!(Bvh::new(&[], &[]).closest_near([0.0; 3], 0).is_none());
+        // Below a bound: the closest point when it is strictly under the bound, else none.
+        for _ in 0..300 {
+            let p = [rnd(), rnd(), rnd()];
+            let c = bvh.closest(p).unwrap();
+            let below = bvh
+                .closest_below(p, c.distance_squared * 1.01 + 1e-15)
+                .unwrap();
+            assert_eq!(below.distance_squared, c.distance_squared);
+            assert_eq!(below.triangle, c.triangle);
+            assert!(bvh.closest_below(p, c.distance_squared).is_none());
+            let anywhere = bvh.closest_below(p, f64::INFINITY).unwrap();
+            assert_eq!(anywhere.distance_squared, c.distance_squared);
+        }
+        assert!(Bvh::new(&[], &[]).closest_below([0.0; 3], 1.0).is_none());
         for _ in 0..300 {
             let p = [rnd(), rnd(), rnd()];
             let d = brute(p, &all);
