@@ -773,6 +773,12 @@ impl Cholesky {
     /// analysing `a` afresh. The analysis depends on the pattern only, so the factor is the
     /// same, bit for bit, as a fresh [`Cholesky::factor_owned`] of `a`.
     pub fn refactor_owned(&self, a: SymmetricMatrix) -> Result<Self, SolverError> {
+        self.refactor_owned_checked(a, true)
+    }
+
+    /// [`Cholesky::refactor_owned`], with the condition check ([`Cholesky::check_condition`],
+    /// one solve) only when `check` is set.
+    fn refactor_owned_checked(&self, a: SymmetricMatrix, check: bool) -> Result<Self, SolverError> {
         let precision = Self::auto_precision(&a);
         let reuse = match &self.symbolic {
             Some(s)
@@ -785,7 +791,7 @@ impl Cholesky {
             }
             _ => Reuse::Keep,
         };
-        Self::factor_reusing(Cow::Owned(a), precision, None, reuse, true)
+        Self::factor_reusing(Cow::Owned(a), precision, None, reuse, check)
     }
 
     /// The factorization, with the symbolic analysis `reuse` (of `a`'s pattern) when given.
@@ -1208,6 +1214,16 @@ impl DirichletSolver {
         })
     }
 
+    /// [`DirichletSolver::refactor`] without the factor's condition check (one solve saved),
+    /// for a caller that validates what it solves by other means — e.g. a re-weighted map
+    /// whose every value must lie within its boundary values (the maximum principle), which
+    /// a numerically singular system would not keep. The factor is the same.
+    pub fn refactor_unchecked(&self, l: &SymmetricMatrix) -> Result<Self, SolverError> {
+        Self::build(l, &self.constrained, |sub, _| {
+            self.factor.refactor_owned_checked(sub, false)
+        })
+    }
+
     /// Eliminates the `constrained` indices and factors the free block with `factor`
     /// (given the block and the free indices).
     fn build(
@@ -1439,6 +1455,29 @@ mod tests {
             x[r] = (b[r] - s) / a[r][r];
         }
         x
+    }
+
+    #[test]
+    fn unchecked_refactor_is_the_checked_one() {
+        // New weights on the same edges: the same free-block pattern, so both reuse the
+        // analysis; the factors, hence the solutions, agree bit for bit.
+        let e = grid_edges(30, 30);
+        let l = SymmetricMatrix::from_laplacian_edges(900, &e).expect("laplacian");
+        let constrained = [0, 899, 450];
+        let first = DirichletSolver::new_reusable(&l, &constrained).expect("factor");
+        let mut e2 = e.clone();
+        for (k, x) in e2.iter_mut().enumerate() {
+            x.2 = 1.0 + 0.9 * hash_unit(k, 17);
+        }
+        let l2 = SymmetricMatrix::from_laplacian_edges(900, &e2).expect("laplacian");
+        let checked = first.refactor(&l2).expect("refactor");
+        let unchecked = first.refactor_unchecked(&l2).expect("refactor");
+        let values = [0.0, 1.0, 0.25];
+        let (x, y) = (
+            checked.solve(&values, None).expect("solve"),
+            unchecked.solve(&values, None).expect("solve"),
+        );
+        assert_eq!(x, y);
     }
 
     #[test]

@@ -574,13 +574,21 @@ pub fn map_chart(
             let ys: Vec<f64> = uv.iter().take(nb).map(|p| p[1]).collect();
             (uv.to_vec(), xs, ys)
         };
+        // `Refactor::Unchecked` skips the factor's condition check (a stretch step, whose
+        // map must keep the maximum principle instead).
+        #[derive(Clone, Copy, PartialEq)]
+        enum Refactor {
+            Checked,
+            Unchecked,
+        }
         let solve_for = |edges: &[(usize, usize, f64)],
-                         prior: Option<&DirichletSolver>,
+                         prior: Option<(&DirichletSolver, Refactor)>,
                          (boundary_uv, xs, ys): &(Vec<[f64; 2]>, Vec<f64>, Vec<f64>)|
          -> Result<Solved, QuadError> {
             let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
             let solver = match prior {
-                Some(p) => p.refactor(&l),
+                Some((p, Refactor::Checked)) => p.refactor(&l),
+                Some((p, Refactor::Unchecked)) => p.refactor_unchecked(&l),
                 None => DirichletSolver::new_reusable(&l, &constrained),
             }
             .map_err(err)?;
@@ -592,8 +600,25 @@ pub fn map_chart(
             Ok((solver, out))
         };
         let straight = boundary(&uv);
-        let solve = |edges: &[(usize, usize, f64)], prior: Option<&DirichletSolver>| {
+        let solve = |edges: &[(usize, usize, f64)], prior: Option<(&DirichletSolver, Refactor)>| {
             solve_for(edges, prior, &straight)
+        };
+        // The straight boundary's bounding box: a Tutte map with positive weights puts every
+        // interior vertex inside it (maximum principle).
+        let (lo, hi) = straight.0[..nb].iter().fold(
+            ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+            |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1])],
+                    [hi[0].max(p[0]), hi[1].max(p[1])],
+                )
+            },
+        );
+        let slack = 1e-9 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1.0);
+        let within = |uv: &[[f64; 2]]| {
+            uv[nb..]
+                .iter()
+                .all(|p| (0..2).all(|k| p[k] >= lo[k] - slack && p[k] <= hi[k] + slack))
         };
         // Whether a map folds.
         let folds = |uv: &[[f64; 2]]| {
@@ -607,7 +632,7 @@ pub fn map_chart(
             sv
         } else {
             edges = weights(mesh, tris, &m.global, true);
-            let (mut sv, mut sol) = solve(&edges, Some(&sv))?;
+            let (mut sv, mut sol) = solve(&edges, Some((&sv, Refactor::Checked)))?;
             if folds(&sol) {
                 // A part of the chart bounded on both flanks by one side (a peninsula) maps
                 // onto that side's line: valid in exact arithmetic, but its images decay
@@ -616,7 +641,7 @@ pub fn map_chart(
                 // into convex arcs, the peninsula's boundary maps onto an arc and its
                 // interior into the lens under it.
                 let bowed = boundary(&m.bowed_boundary(rect, &straight.0));
-                let (sv2, sol2) = solve_for(&edges, Some(&sv), &bowed)?;
+                let (sv2, sol2) = solve_for(&edges, Some((&sv, Refactor::Checked)), &bowed)?;
                 if folds(&sol2) {
                     // The triangles that fold or degenerate (the count, not the chart's size:
                     // it used to report every triangle of the chart).
@@ -652,11 +677,12 @@ pub fn map_chart(
             for e in &mut next {
                 e.2 /= (sigma[e.0] * sigma[e.1]).sqrt();
             }
-            // A step whose weights became numerically singular or that folds is dropped.
-            let Ok((sv, sol)) = solve(&next, Some(&solver)) else {
+            // A step whose weights became numerically singular, that folds or that leaves
+            // the boundary's box is dropped.
+            let Ok((sv, sol)) = solve(&next, Some((&solver, Refactor::Unchecked))) else {
                 break;
             };
-            if folds(&sol) {
+            if folds(&sol) || !within(&sol) {
                 break;
             }
             let e_new = stretch_energy(&pos3, tris, &sol).0;
