@@ -673,6 +673,17 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
+known_failure! {
+    // Genus 3, three arms, harmonic field with five maxima and five minima (a 30.1, b 60.3,
+    // d 4.25, 466 quads asked): caps with 16 to 28 corners. Chords of a 28-corner cap, its
+    // contour and the flow paths into it leave five curves through one input face (26, 27,
+    // 28, 29, 32) and a sliver (8e-15 of the squared diagonal) at every rhombus size and
+    // persistence retried, with the ring split, the legacy split and the Catmull-Clark
+    // refinement alike.
+    seed_19773_crowded_cap_chords_make_a_sliver = 19773,
+    "chart::layout: embedding made a near-degenerate triangle (crowded chords of a 28-corner cap)";
+}
+
 // Open: hunt TOPCHART_SEED=5000 TOPCHART_CASES=100 (400 cases, after the rhombus-size retries):
 // 3 fail with a clear error. Seed 5221: a continuation is blocked by barriers after 645 steps
 // at every retried size (passes since session 8). Seed 5372: both separatrices of a saddle end
@@ -697,6 +708,9 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // below). Hunts TOPCHART_SEED=10000 and 11000 (1600 cases, after the rhombus and near-tie
 // fixes): no layout failed; 1 case failed the quad check (10599, below). Hunts 12000, 13000:
 // 0 of 1600 failed; 14000: 1 of 800 (14054, a blocked continuation: passes, test above).
+// Hunts 16000 (800 cases), 17000 (400), 18000 (1200, session 11): 0 failed. Hunt
+// TOPCHART_SEED=19000 TOPCHART_CASES=200 (800 cases, session 11): 1 failed, seed 19773 (below;
+// it fails the same way on session 10's code, so it is older than session 11's changes).
 //
 // Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)
 // of the quads face like the input, the suite asks 90%. 9690 asks for 621 quads on a layout
