@@ -710,7 +710,8 @@ known_failure! {
 // 0 of 1600 failed; 14000: 1 of 800 (14054, a blocked continuation: passes, test above).
 // Hunts 16000 (800 cases), 17000 (400), 18000 (1200, session 11): 0 failed. Hunt
 // TOPCHART_SEED=19000 TOPCHART_CASES=200 (800 cases, session 11): 1 failed, seed 19773 (below;
-// it fails the same way on session 10's code, so it is older than session 11's changes).
+// it fails the same way on session 10's code, so it is older than session 11's changes). Hunt
+// 20000 (800 cases, session 11's final code): 0 failed.
 //
 // Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)
 // of the quads face like the input, the suite asks 90%. 9690 asks for 621 quads on a layout
