@@ -40,8 +40,6 @@ pub struct Bvh {
     /// The triangles in leaf-slot order (`tris[k]` is triangle `order[k]`), so a leaf's
     /// triangles are read contiguously.
     tris: Vec<[[f64; 3]; 3]>,
-    /// The leaf slot of every triangle (the inverse of `order`).
-    slot_of: Vec<u32>,
 }
 
 /// A traversal stack that lives on the call stack up to [`INLINE_STACK`] entries (the tree
@@ -272,18 +270,9 @@ impl<'a> Prepared<'a> {
 
 impl Bvh {
     /// The hierarchy of `nodes` over the triangles `tris` in leaf-slot order (`order`: the
-    /// triangle at every slot), with the inverse of `order`.
+    /// triangle at every slot).
     fn from_parts(nodes: Vec<Node>, order: Vec<u32>, tris: Vec<[[f64; 3]; 3]>) -> Self {
-        let mut slot_of = vec![0; order.len()];
-        for (k, &t) in order.iter().enumerate() {
-            slot_of[t as usize] = k as u32;
-        }
-        Self {
-            nodes,
-            order,
-            tris,
-            slot_of,
-        }
+        Self { nodes, order, tris }
     }
 
     /// Builds the hierarchy over triangles given by vertex positions and index triples.
@@ -396,18 +385,23 @@ impl Bvh {
         self.tris.is_empty()
     }
 
-    /// The closest point on the triangles to `p` (`None` when there are no triangles).
+    /// The closest point on the triangles to `p` (`None` when there are no triangles). Same
+    /// traversal and arithmetic as ever: the result, ties included, does not depend on how
+    /// the tree is stored.
     pub fn closest(&self, p: [f64; 3]) -> Option<Closest> {
-        self.closest_from(p, None)
-    }
-
-    /// [`Bvh::closest`] for a point known to lie near triangle `hint` (e.g. the closest
-    /// triangle of a point a small step away): the search starts with that triangle's
-    /// distance as the bound, so most boxes are pruned at once. The same point as
-    /// [`Bvh::closest`] except where two triangles are exactly as close (then `hint` wins,
-    /// e.g. on the edge they share).
-    pub fn closest_near(&self, p: [f64; 3], hint: usize) -> Option<Closest> {
-        self.closest_from(p, self.slot_of.get(hint).map(|&s| s as usize))
+        if self.tris.is_empty() {
+            return None;
+        }
+        // No triangle closer than infinity (NaN distances): triangle 0's first point, as
+        // ever.
+        self.closest_below(p, f64::INFINITY).or_else(|| {
+            let first = self.order.iter().position(|&t| t == 0).unwrap_or(0);
+            Some(Closest {
+                triangle: 0,
+                point: self.tris[first][0],
+                distance_squared: f64::INFINITY,
+            })
+        })
     }
 
     /// The closest point on the triangles to `p` among those strictly closer than
@@ -424,44 +418,6 @@ impl Bvh {
             triangle: t as usize,
             point,
             distance_squared: d2,
-        })
-    }
-
-    fn closest_from(&self, p: [f64; 3], start: Option<usize>) -> Option<Closest> {
-        if self.tris.is_empty() {
-            return None;
-        }
-        // Leaf slot, point and squared distance of the best so far (the slot is turned into
-        // the triangle's index at the end). Same traversal and arithmetic as ever: the
-        // result, ties included, does not depend on how the tree is stored.
-        let mut best_slot = usize::MAX;
-        let mut best_point = [0.0; 3];
-        let mut best_d2 = f64::INFINITY;
-        if let Some(k) = start.filter(|&k| k < self.tris.len()) {
-            let q = closest_point_on_triangle(p, &self.tris[k]);
-            let d = sub(q, p);
-            let d2 = dot(d, d);
-            if d2.is_finite() {
-                (best_slot, best_point, best_d2) = (k, q, d2);
-            }
-        }
-        let (best_slot, best_point, best_d2) = self.search(p, best_slot, best_point, best_d2);
-        // No triangle closer than infinity (NaN distances): triangle 0's first point, as
-        // ever.
-        Some(match self.order.get(best_slot) {
-            Some(&t) => Closest {
-                triangle: t as usize,
-                point: best_point,
-                distance_squared: best_d2,
-            },
-            None => {
-                let first = self.order.iter().position(|&t| t == 0).unwrap_or(0);
-                Closest {
-                    triangle: 0,
-                    point: self.tris[first][0],
-                    distance_squared: f64::INFINITY,
-                }
-            }
         })
     }
 }
@@ -495,6 +451,7 @@ impl Bvh {
         }
         false
     }
+
     /// The tree search from a best-so-far (leaf slot, point, squared distance; slot
     /// `usize::MAX` for none): the best of it and every triangle strictly closer.
     fn search(
@@ -747,22 +704,6 @@ mod tests {
             assert!((c.distance_squared - brute(p, &all)).abs() < 1e-12);
         }
         assert!(Bvh::new(&[], &[]).closest([0.0; 3]).is_none());
-        // From any hint, near or far (or out of range), the closest point is the same.
-        for k in 0..300 {
-            let p = [rnd(), rnd(), rnd()];
-            let c = bvh.closest(p).unwrap();
-            for hint in [
-                c.triangle,
-                k * 7 % tris.len(),
-                (k + 1) * 13 % tris.len(),
-                usize::MAX,
-            ] {
-                let h = bvh.closest_near(p, hint).unwrap();
-                assert_eq!(h.distance_squared, c.distance_squared);
-                assert!(sub(h.point, c.point).iter().all(|x| x.abs() < 1e-12));
-            }
-        }
-        assert!(Bvh::new(&[], &[]).closest_near([0.0; 3], 0).is_none());
         // Below a bound: the closest point when it is strictly under the bound, else none.
         for _ in 0..300 {
             let p = [rnd(), rnd(), rnd()];

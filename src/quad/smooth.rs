@@ -330,14 +330,7 @@ impl<'a> Repair<'a> {
             .map(|&f| surface.face_vertices(f).map(|v| v.0))
             .collect();
         let bvh = Bvh::new(surface.positions(), &faces);
-        let normals: Vec<[f64; 3]> = faces
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| surface.position(crate::mesh::VertexId(i)));
-                let n = cross(sub(b, a), sub(c, a));
-                scale(n, 1.0 / norm(n).max(f64::MIN_POSITIVE))
-            })
-            .collect();
+        let normals: Vec<[f64; 3]> = face_ids.iter().map(|&f| surface.face_normal(f)).collect();
         let n = quads.positions.len();
         let (nbrs, around) = adjacency(quads);
         // Reference normal of every quad: the surface normals at its corners, summed.
@@ -575,21 +568,17 @@ impl<'a> Repair<'a> {
                 let mut steps = 0;
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
-                    let mut cands: Vec<[f64; 3]> = Vec::with_capacity(9);
                     // The neighbours' mean is the same candidate at every step (only `v`
                     // moves) with the same quality, and the best quality so far never falls:
                     // if it did not win at the first step it never will, and if it won, it
                     // cannot beat itself. Later steps skip it (same outcome, one query less).
-                    if steps == 1 {
-                        cands.push(c);
-                    }
-                    for k in 0..8 {
+                    let mean = (steps == 1).then_some(c);
+                    let around_cur = (0..8).map(|k| {
                         let ang = std::f64::consts::TAU * k as f64 / 8.0;
-                        let d = add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h));
-                        cands.push(add(cur, d));
-                    }
+                        add(cur, add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h)))
+                    });
                     let mut step_best: Option<([f64; 3], FaceId)> = None;
-                    for cand in cands {
+                    for cand in mean.into_iter().chain(around_cur) {
                         // The candidate's closest point on the charts' faces, by descent from
                         // the vertex's face: where the point found is near the candidate (most
                         // of the surface), no other face of the charts is nearer unless the
