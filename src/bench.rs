@@ -133,14 +133,13 @@ pub fn bench_mesh(mesh: &TriMesh, name: &str, runs: usize) -> Result<BenchRow, E
             &["charts.ply", "layout.json", "quads.obj", "quads.ply"],
             true,
         )?;
-        pipeline::write_quad_outputs(&dir, &q, &layout)?;
         let params = pipeline::LayoutParameters::new(
             topo.field.name.clone(),
             "clamped",
             &Default::default(),
             0.0,
         );
-        pipeline::write_layout_outputs_with(&dir, mesh, &topo, &layout, &params, Some(&q), 0.0)?;
+        pipeline::write_remesh_outputs(&dir, mesh, &topo, &layout, &params, &q, 0.0)?;
         let io = t_io.elapsed().as_secs_f64();
         let total = t0.elapsed().as_secs_f64();
         quads = q.mesh.quads.len();

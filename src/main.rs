@@ -869,14 +869,13 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
             expected.extend(pictures.iter().map(String::as_str));
             pipeline::prepare_output_dir(job.out, &expected, job.force)?;
             let t_write = std::time::Instant::now();
-            pipeline::write_quad_outputs(job.out, &quad, &layout)?;
-            pipeline::write_layout_outputs_with(
+            pipeline::write_remesh_outputs(
                 job.out,
                 &input.mesh,
                 &topo,
                 &layout,
                 &params,
-                Some(&quad),
+                &quad,
                 t0.elapsed().as_secs_f64(),
             )?;
             Ok(t_write.elapsed().as_secs_f64())

@@ -602,6 +602,25 @@ pub fn write_layout_outputs(
     write_layout_outputs_with(dir, input, topo, layout, params, None, total_seconds)
 }
 
+/// Everything `remesh` writes: [`write_quad_outputs`] and [`write_layout_outputs_with`] (with
+/// `quad`), side by side (the refined mesh's `charts.ply` is most of the bytes; the quads'
+/// files and `layout.json` are written meanwhile). The first error, if any.
+pub fn write_remesh_outputs(
+    dir: &Path,
+    input: &TriMesh,
+    topo: &Topology,
+    layout: &crate::chart::Layout,
+    params: &LayoutParameters,
+    quad: &crate::quad::Quadrangulation,
+    total_seconds: f64,
+) -> Result<(), Error> {
+    let (quads, charts) = rayon::join(
+        || write_quad_outputs(dir, quad, layout),
+        || write_layout_outputs_with(dir, input, topo, layout, params, Some(quad), total_seconds),
+    );
+    quads.and(charts)
+}
+
 /// [`write_layout_outputs`], adding every chart's integer rectangle (`grid`) and the quad
 /// meshing time when `quad` is given.
 pub fn write_layout_outputs_with(
@@ -864,11 +883,13 @@ fn chart_colours(chart_of_face: &[u32], octagon: &[bool]) -> [Vec<u8>; 3] {
         Vec::with_capacity(chart_of_face.len()),
         Vec::with_capacity(chart_of_face.len()),
     ];
+    // One colour per chart of `octagon` (one flag per chart), looked up per face.
+    let colour = |c: u32| {
+        crate::render::colour::chart_colour_u8(c, octagon.get(c as usize).copied().unwrap_or(false))
+    };
+    let table: Vec<[u8; 3]> = (0..octagon.len() as u32).map(colour).collect();
     for &c in chart_of_face {
-        let col = crate::render::colour::chart_colour_u8(
-            c,
-            octagon.get(c as usize).copied().unwrap_or(false),
-        );
+        let col = table.get(c as usize).copied().unwrap_or_else(|| colour(c));
         for k in 0..3 {
             rgb[k].push(col[k]);
         }

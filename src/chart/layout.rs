@@ -777,6 +777,7 @@ fn build_unfolded(
         .collect();
     let (lo, hi) = m.bounding_box();
     let diag2 = (0..3).map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k])).sum();
+    let mean_edge = mesh.mean_edge_length();
     let mut b = Builder {
         mesh: m,
         curves,
@@ -785,10 +786,9 @@ fn build_unfolded(
         saddles,
         embed: EmbedOptions::default(),
         diag2,
-        min_gap: MIN_GAP * mesh.mean_edge_length(),
+        min_gap: MIN_GAP * mean_edge,
         barrier_cache: RefCell::new(None),
     };
-    let mean_edge = mesh.mean_edge_length();
 
     // Contours bounding each node's region.
     let reeb = &topo.reeb;

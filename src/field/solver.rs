@@ -276,6 +276,58 @@ impl SymmetricMatrix {
         Ok(m)
     }
 
+    /// [`SymmetricMatrix::from_laplacian_edges`] for `edges` of this matrix's pattern (e.g. the
+    /// same edges re-weighted), filling the values into a copy of the pattern instead of
+    /// building and sorting it again: the same matrix, bit for bit. `None` when the edges do
+    /// not make exactly this pattern, or one is listed twice (whose sum the full build orders
+    /// by its sort). Errors: an index out of range or a weight not finite.
+    pub fn with_laplacian_weights(
+        &self,
+        edges: &[(usize, usize, f64)],
+    ) -> Result<Option<Self>, SolverError> {
+        let n = self.n;
+        check_entries(n, edges)?;
+        let slot = |col: usize, row: usize| -> Option<usize> {
+            let (s, e) = (self.col_ptr[col], self.col_ptr[col + 1]);
+            self.row_idx[s..e].binary_search(&row).ok().map(|k| s + k)
+        };
+        let mut diag = Vec::with_capacity(n);
+        for j in 0..n {
+            match slot(j, j) {
+                Some(p) => diag.push(p),
+                None => return Ok(None),
+            }
+        }
+        let mut values = vec![0.0f64; self.values.len()];
+        let mut written = vec![false; self.values.len()];
+        let mut off = 0usize;
+        for &(u, v, w) in edges {
+            if u == v {
+                continue;
+            }
+            for (a, b) in [(u, v), (v, u)] {
+                let Some(p) = slot(a, b) else {
+                    return Ok(None);
+                };
+                if std::mem::replace(&mut written[p], true) {
+                    return Ok(None);
+                }
+                values[p] = -w;
+                off += 1;
+                values[diag[a]] += w;
+            }
+        }
+        if off + n != self.values.len() {
+            return Ok(None);
+        }
+        Ok(Some(SymmetricMatrix {
+            n,
+            col_ptr: self.col_ptr.clone(),
+            row_idx: self.row_idx.clone(),
+            values,
+        }))
+    }
+
     /// Builds the weighted graph Laplacian `L = D − W` from undirected edges
     /// `(u, v, w)` (each edge once; duplicates summed; self-loops ignored).
     /// `L` is positive semidefinite when all weights are positive.
@@ -1455,6 +1507,55 @@ mod tests {
             x[r] = (b[r] - s) / a[r][r];
         }
         x
+    }
+
+    /// Refilling a pattern gives the full build's matrix bit for bit; edges that do not make
+    /// the pattern (one missing, one extra, one twice) are refused.
+    #[test]
+    fn refilled_laplacian_is_the_built_one() {
+        let edges = grid_edges(7, 5);
+        let base = SymmetricMatrix::from_laplacian_edges(35, &edges).expect("built");
+        let reweighted: Vec<(usize, usize, f64)> = edges
+            .iter()
+            .enumerate()
+            .map(|(k, &(u, v, _))| (u, v, 0.1 + (k as f64 * 0.37).sin().abs()))
+            .collect();
+        let full = SymmetricMatrix::from_laplacian_edges(35, &reweighted).expect("built");
+        let refilled = base
+            .with_laplacian_weights(&reweighted)
+            .expect("valid")
+            .expect("same pattern");
+        assert_eq!(refilled.col_ptr, full.col_ptr);
+        assert_eq!(refilled.row_idx, full.row_idx);
+        assert!(
+            refilled
+                .values
+                .iter()
+                .zip(&full.values)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        let missing = &reweighted[1..];
+        assert!(
+            base.with_laplacian_weights(missing)
+                .expect("valid")
+                .is_none()
+        );
+        let mut extra = reweighted.clone();
+        extra.push((0, 34, 1.0));
+        assert!(
+            base.with_laplacian_weights(&extra)
+                .expect("valid")
+                .is_none()
+        );
+        let mut twice = reweighted.clone();
+        twice.push(reweighted[3]);
+        assert!(
+            base.with_laplacian_weights(&twice)
+                .expect("valid")
+                .is_none()
+        );
+        assert!(base.with_laplacian_weights(&[(0, 99, 1.0)]).is_err());
+        assert!(base.with_laplacian_weights(&[(0, 1, f64::NAN)]).is_err());
     }
 
     #[test]

@@ -581,15 +581,31 @@ pub fn map_chart(
             Checked,
             Unchecked,
         }
+        // Every solve has the chart's edges (re-weighted): the first Laplacian's pattern is
+        // refilled for the later ones.
+        let first_l: std::cell::OnceCell<SymmetricMatrix> = std::cell::OnceCell::new();
         let solve_for = |edges: &[(usize, usize, f64)],
                          prior: Option<(&DirichletSolver, Refactor)>,
                          (boundary_uv, xs, ys): &(Vec<[f64; 2]>, Vec<f64>, Vec<f64>)|
          -> Result<Solved, QuadError> {
-            let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
+            let owned;
+            let l: &SymmetricMatrix = match first_l.get() {
+                Some(first) => {
+                    owned = match first.with_laplacian_weights(edges).map_err(err)? {
+                        Some(l) => l,
+                        None => SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?,
+                    };
+                    &owned
+                }
+                None => {
+                    let l = SymmetricMatrix::from_laplacian_edges(n, edges).map_err(err)?;
+                    first_l.get_or_init(|| l)
+                }
+            };
             let solver = match prior {
-                Some((p, Refactor::Checked)) => p.refactor(&l),
-                Some((p, Refactor::Unchecked)) => p.refactor_unchecked(&l),
-                None => DirichletSolver::new_reusable(&l, &constrained),
+                Some((p, Refactor::Checked)) => p.refactor(l),
+                Some((p, Refactor::Unchecked)) => p.refactor_unchecked(l),
+                None => DirichletSolver::new_reusable(l, &constrained),
             }
             .map_err(err)?;
             let sol = solver.solve_many(&[xs, ys], None).map_err(err)?;
@@ -786,7 +802,7 @@ fn weights(
             all.push((i, j, c));
         }
     }
-    all.sort_by_key(|e| (e.0, e.1));
+    let all = sorted_by_edge(&all);
     let mut out: Vec<(usize, usize, f64)> = Vec::with_capacity(all.len() / 2 + 1);
     for (i, j, c) in all {
         match out.last_mut() {
@@ -812,10 +828,66 @@ fn weights(
     out
 }
 
+/// `entries` stably sorted by `(i, j)`: counted into buckets by `i` in their order,
+/// then each bucket (the few edges of one vertex) by `j` with a stable insertion sort — the
+/// order a stable sort by the pair gives, without its merge passes (on horse.ply's charts the
+/// sort was 2% of the whole pipeline's time).
+fn sorted_by_edge(entries: &[(usize, usize, f64)]) -> Vec<(usize, usize, f64)> {
+    let n = entries.iter().map(|e| e.0 + 1).max().unwrap_or(0);
+    let mut start = vec![0usize; n + 1];
+    for e in entries {
+        start[e.0 + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut next = start.clone();
+    let mut out = vec![(0usize, 0usize, 0.0f64); entries.len()];
+    for &e in entries {
+        let slot = &mut next[e.0];
+        out[*slot] = e;
+        *slot += 1;
+    }
+    for i in 0..n {
+        let bucket = &mut out[start[i]..start[i + 1]];
+        for k in 1..bucket.len() {
+            let mut m = k;
+            while m > 0 && (bucket[m - 1].0, bucket[m - 1].1) > (bucket[m].0, bucket[m].1) {
+                bucket.swap(m - 1, m);
+                m -= 1;
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::chart::ChartKind;
+
+    /// The bucket sort is the stable sort by the pair (ties keep their order).
+    #[test]
+    fn edge_bucket_sort_is_the_stable_sort() {
+        let mut entries = Vec::new();
+        let mut x = 12345u64;
+        for k in 0..500 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = (x >> 33) as usize % 40;
+            let j = (x >> 13) as usize % 7 + i + 1;
+            entries.push((i, j, k as f64));
+        }
+        let mut stable = entries.clone();
+        stable.sort_by_key(|e| (e.0, e.1));
+        let ours = sorted_by_edge(&entries);
+        assert_eq!(ours.len(), stable.len());
+        for (a, b) in ours.iter().zip(&stable) {
+            assert!(a.0 == b.0 && a.1 == b.1 && a.2.to_bits() == b.2.to_bits());
+        }
+        assert!(sorted_by_edge(&[]).is_empty());
+    }
     use crate::mesh::TriangleSoup;
     use std::collections::HashMap;
 
