@@ -658,7 +658,12 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
     let input = pipeline::load(mesh, run.largest_component)?;
     let topo = pipeline::topology_of(&input, &cfg)?;
     let eps = cfg.persistence_or_default();
-    let (topo, layout, used) = pipeline::layout_retrying(&input.mesh, topo, eps, &lopts)?;
+    let pipeline::RetriedLayout {
+        topology: topo,
+        layout,
+        persistence: used,
+        refined,
+    } = pipeline::layout_retrying(&input.mesh, topo, eps, &lopts)?;
     pipeline::prepare_output_dir(out, &["charts.ply", "layout.json"], run.force)?;
     let params = pipeline::LayoutParameters::new(
         topo.field.name.clone(),
@@ -666,9 +671,13 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
         &lopts,
         eps,
     )
-    .with_persistence_used(used);
+    .with_persistence_used(used)
+    .with_refined_input(refined);
     if used != eps && !run.json {
         println!("note: no valid layout at --persistence {eps}; built with persistence {used}");
+    }
+    if refined && !run.json {
+        println!("{REFINED_NOTE}");
     }
     let total = t0.elapsed().as_secs_f64();
     pipeline::write_layout_outputs(out, &input.mesh, &topo, &layout, &params, total)?;
@@ -685,6 +694,7 @@ fn chart(run: &RunArgs, fargs: &FieldArgs, largs: &LayoutArgs) -> Result<ExitCod
             "d": layout.d,
             "persistence": used,
             "persistence_requested": eps,
+            "refined_input": refined,
             "refined_vertices": layout.mesh.vertex_count(),
             "timings_s": {"field": topo.field_seconds, "reeb": topo.reeb_seconds,
                 "chart": layout.chart_seconds, "t_removal": layout.t_removal_seconds,
@@ -830,7 +840,12 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         || pipeline::layout_retrying(&input.mesh, topo, eps, &job.lopts),
         || topchart::mesh::bvh::Bvh::new(input.mesh.positions(), &input_tris),
     );
-    let (topo, layout, used_persistence) = laid_out?;
+    let pipeline::RetriedLayout {
+        topology: topo,
+        layout,
+        persistence: used_persistence,
+        refined,
+    } = laid_out?;
     progress.stage("quad mesh");
     let quad = topchart::quad::quadrangulate(&layout, &job.qopts)?;
     progress.stage("quality, Hausdorff distance and files");
@@ -848,7 +863,8 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         &job.lopts,
         eps,
     )
-    .with_persistence_used(used_persistence);
+    .with_persistence_used(used_persistence)
+    .with_refined_input(refined);
     // The quality measures and the files are independent: side by side.
     let ((quality, hd, quality_s), written) = rayon::join(
         || {
@@ -933,6 +949,7 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         "d_requested": job.lopts.d,
         "persistence": used_persistence,
         "persistence_requested": eps,
+        "refined_input": refined,
         "quads": quad.mesh.quads.len(),
         "vertices": quad.mesh.positions.len(),
         "edge_length": quad.edge_length,
@@ -955,6 +972,11 @@ fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
         "pictures": pictures,
     }))
 }
+
+/// Printed when the layout was built on the input split 1-to-4
+/// ([`pipeline::refined_layout`]).
+const REFINED_NOTE: &str = "note: no valid layout on the mesh as given; built on it split 1-to-4 \
+     (the same surface and function; charts.ply has the extra vertices)";
 
 /// The human-readable summary of a remesh run.
 fn print_remesh_summary(v: &serde_json::Value) {
@@ -998,6 +1020,9 @@ fn print_remesh_summary(v: &serde_json::Value) {
             v["d_requested"],
             f(&v["d"])
         );
+    }
+    if v["refined_input"].as_bool() == Some(true) {
+        println!("{REFINED_NOTE}");
     }
     println!(
         "quality: |angle - 90| mean {:.1} deg, 95% {:.1} deg; min scaled Jacobian {:.3}; \

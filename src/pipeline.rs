@@ -331,14 +331,143 @@ pub fn layout_retrying(
     topo: Topology,
     eps: f64,
     opts: &crate::chart::LayoutOptions,
-) -> Result<(Topology, crate::chart::Layout, f64), Error> {
+) -> Result<RetriedLayout, Error> {
     let first = match crate::chart::build_layout(mesh, &topo, opts) {
-        Ok(layout) => return Ok((topo, layout, eps)),
+        Ok(layout) => return Ok(RetriedLayout::new(topo, layout, eps, false)),
         Err(e) => e,
     };
-    if !(eps > 0.0) {
-        return Err(first.into());
+    let retried = if eps > 0.0 {
+        persistence_retries(mesh, &topo, eps, opts)
+    } else {
+        None
+    };
+    if let Some((again, layout, used)) = retried {
+        return Ok(RetriedLayout::new(again, layout, used, false));
     }
+    // The curves of the layout could not all be embedded in the mesh as it is (e.g. many
+    // meeting in a few large triangles): the same function on the mesh split 1-to-4.
+    if matches!(
+        first,
+        crate::chart::LayoutError::Failed(_) | crate::chart::LayoutError::Trace(_)
+    ) && mesh.face_count() <= REFINE_RETRY_MAX_FACES
+    {
+        match refined_layout(mesh, &topo, opts) {
+            Ok((fine, layout)) => return Ok(RetriedLayout::new(fine, layout, eps, true)),
+            Err(e) => {
+                if std::env::var_os("TOPCHART_DEBUG").is_some() {
+                    eprintln!("layout on the refined mesh: {e}");
+                }
+            }
+        }
+    }
+    Err(first.into())
+}
+
+/// Inputs of at most this many faces are laid out on their midpoint subdivision (4× the faces)
+/// when no layout could be built on them ([`layout_retrying`]).
+pub const REFINE_RETRY_MAX_FACES: usize = 1_000_000;
+
+/// What [`layout_retrying`] built.
+#[derive(Debug)]
+pub struct RetriedLayout {
+    /// The topology the layout was built from: on the input, or on its subdivision when
+    /// `refined`.
+    pub topology: Topology,
+    /// The layout.
+    pub layout: crate::chart::Layout,
+    /// The persistence threshold it was built with.
+    pub persistence: f64,
+    /// Whether it was built on the input midpoint-subdivided once ([`refined_layout`]).
+    pub refined: bool,
+}
+
+impl RetriedLayout {
+    fn new(
+        topology: Topology,
+        layout: crate::chart::Layout,
+        persistence: f64,
+        refined: bool,
+    ) -> Self {
+        Self {
+            topology,
+            layout,
+            persistence,
+            refined,
+        }
+    }
+}
+
+/// The layout of `topo`'s function on `mesh` split 1-to-4 (edge midpoints; the input's
+/// vertices keep their indices and positions, so the surface and every critical point are
+/// the same): the function is linear along every edge, so a midpoint takes the mean of its
+/// edge's ends and the piecewise-linear function — its critical points and Reeb graph — is
+/// the one laid out before, with room between the curves where few large triangles held many
+/// (property seed 19773: the chords of a 28-corner cap, its contour and flow paths through
+/// one input face made a sliver at every rhombus size). Returns the topology on the refined
+/// mesh and the layout; an error if the refined mesh or its critical points differ from
+/// what this says, or its layout fails too.
+pub fn refined_layout(
+    mesh: &TriMesh,
+    topo: &Topology,
+    opts: &crate::chart::LayoutOptions,
+) -> Result<(Topology, crate::chart::Layout), Error> {
+    let t0 = Instant::now();
+    let n = mesh.vertex_count();
+    let (pos, tris, parents) = crate::mesh::shapes::midpoint_subdivide_with_parents(
+        mesh.positions(),
+        &mesh.face_indices(),
+    );
+    let (fine, _) = TriMesh::from_soup(&TriangleSoup::new(pos, tris))?;
+    let refused = |why: &str| {
+        Error::Layout(crate::chart::LayoutError::Failed(format!(
+            "refined mesh: {why}"
+        )))
+    };
+    if fine.vertex_count() != n + parents.len() || fine.positions()[..n] != *mesh.positions() {
+        return Err(refused(
+            "its vertices are not the input's followed by the midpoints",
+        ));
+    }
+    let extend = |values: &[f64]| -> Vec<f64> {
+        let mut out = values.to_vec();
+        out.extend(
+            parents
+                .iter()
+                .map(|&(a, b)| 0.5 * (values[a as usize] + values[b as usize])),
+        );
+        out
+    };
+    if topo.field.values.len() != n || topo.function.values.len() != n {
+        return Err(refused("the field is not the input's"));
+    }
+    let field = Field {
+        values: extend(&topo.field.values),
+        ..topo.field.clone()
+    };
+    let function = SimpleFunction::new(&extend(&topo.function.values));
+    let seconds = topo.field_seconds + t0.elapsed().as_secs_f64();
+    let again = topology_of_field(&fine, field, function, topo.simplification.clone(), seconds)?;
+    let key = |t: &Topology| -> Vec<(u32, crate::topology::CriticalKind, u32)> {
+        t.critical_points
+            .iter()
+            .map(|c| (c.vertex.0, c.kind, c.multiplicity))
+            .collect()
+    };
+    if key(&again) != key(topo) {
+        return Err(refused("its critical points are not the input's"));
+    }
+    let layout = crate::chart::build_layout(&fine, &again, opts)?;
+    Ok((again, layout))
+}
+
+/// The layout at the smaller persistence thresholds of [`PERSISTENCE_RETRIES`] (see
+/// [`layout_retrying`]), if one succeeds: its topology, layout and threshold.
+fn persistence_retries(
+    mesh: &TriMesh,
+    topo: &Topology,
+    eps: f64,
+    opts: &crate::chart::LayoutOptions,
+) -> Option<(Topology, crate::chart::Layout, f64)> {
     for factor in PERSISTENCE_RETRIES {
         let t0 = Instant::now();
         let (function, simplification) = simplified(mesh, &topo.field, eps * factor);
@@ -349,7 +478,7 @@ pub fn layout_retrying(
             continue;
         };
         match crate::chart::build_layout(mesh, &again, opts) {
-            Ok(layout) => return Ok((again, layout, eps * factor)),
+            Ok(layout) => return Some((again, layout, eps * factor)),
             Err(e) => {
                 if std::env::var_os("TOPCHART_DEBUG").is_some() {
                     eprintln!("layout at persistence {}: {e}", eps * factor);
@@ -357,7 +486,7 @@ pub fn layout_retrying(
             }
         }
     }
-    Err(first.into())
+    None
 }
 
 /// Every result file the commands write besides pictures.
@@ -554,6 +683,10 @@ pub struct LayoutParameters {
     pub persistence_requested: Option<f64>,
     /// What the layout did with caps of an odd number of corners (`pair` or `subdivide`).
     pub odd_caps: crate::chart::OddCaps,
+    /// Whether the layout was built on the input split 1-to-4 ([`refined_layout`]; only
+    /// written when it was).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub refined_input: bool,
 }
 
 impl LayoutParameters {
@@ -575,6 +708,7 @@ impl LayoutParameters {
             d: opts.d,
             persistence,
             persistence_requested: None,
+            refined_input: false,
             odd_caps: opts.odd_caps,
         }
     }
@@ -586,6 +720,12 @@ impl LayoutParameters {
             self.persistence_requested = Some(self.persistence);
             self.persistence = used;
         }
+        self
+    }
+
+    /// Records whether the layout was built on the input split 1-to-4 ([`RetriedLayout`]).
+    pub fn with_refined_input(mut self, refined: bool) -> Self {
+        self.refined_input = refined;
         self
     }
 }

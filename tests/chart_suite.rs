@@ -522,3 +522,38 @@ fn caps_of_limbs_are_domes_not_tubes() {
         );
     }
 }
+
+/// The fallback of `pipeline::layout_retrying` when a layout cannot be embedded in the input:
+/// the same function on the input split 1-to-4. On two good meshes (genus 1 and 2) the layout
+/// passes the independent checker against the *input* file (the input's vertices come first
+/// and bitwise, the areas agree), its critical points are the input's, and the function is
+/// the input's at its vertices and the edge means at the midpoints.
+#[test]
+fn layouts_on_the_refined_input_pass_the_checker_against_the_input() {
+    for file in ["torus.obj", "eightsim.off"] {
+        let m = mesh(file);
+        let t = topology(&m, &FieldConfig::default()).unwrap();
+        let (fine, l) = topchart::pipeline::refined_layout(&m, &t, &Default::default()).unwrap();
+        let n = m.vertex_count();
+        assert_eq!(fine.critical_points.len(), t.critical_points.len());
+        for (a, b) in fine.critical_points.iter().zip(&t.critical_points) {
+            assert_eq!((a.vertex, a.kind), (b.vertex, b.kind), "{file}");
+        }
+        assert_eq!(fine.field.values[..n], t.field.values[..], "{file}");
+        assert!(fine.field.values.len() > n);
+        let dir = tempdir(&format!("chart-refined-{file}"));
+        let params = topchart::pipeline::LayoutParameters::new(
+            t.field.name.clone(),
+            "clamped",
+            &Default::default(),
+            0.0,
+        )
+        .with_refined_input(true);
+        topchart::pipeline::write_layout_outputs(&dir, &m, &fine, &l, &params, 0.0).unwrap();
+        let json = std::fs::read_to_string(dir.join("layout.json")).unwrap();
+        assert!(json.contains("\"refined_input\": true"), "{file}");
+        if let Err(e) = layout_check::check_layout(&dir, Some(&meshes_dir().join(file))) {
+            panic!("{file}: {e}");
+        }
+    }
+}

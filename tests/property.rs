@@ -190,9 +190,13 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     let topo = topchart::pipeline::topology(&mesh, &case.cfg)
         .map_err(|e| fail("topology", e.to_string()))?;
     let eps = case.cfg.persistence_or_default();
-    let (topo, layout, used_eps) =
-        topchart::pipeline::layout_retrying(&mesh, topo, eps, &case.layout)
-            .map_err(|e| fail("chart", e.to_string()))?;
+    let topchart::pipeline::RetriedLayout {
+        topology: topo,
+        layout,
+        persistence: used_eps,
+        refined,
+    } = topchart::pipeline::layout_retrying(&mesh, topo, eps, &case.layout)
+        .map_err(|e| fail("chart", e.to_string()))?;
     let qopts = topchart::quad::QuadOptions {
         density: topchart::quad::Density::Quads(case.quads),
         ..Default::default()
@@ -200,7 +204,8 @@ pub fn run_case(seed: u64, dir: &Path) -> Result<String, String> {
     let quad =
         topchart::quad::quadrangulate(&layout, &qopts).map_err(|e| fail("quad", e.to_string()))?;
     let params = LayoutParameters::new(topo.field.name.clone(), "clamped", &case.layout, eps)
-        .with_persistence_used(used_eps);
+        .with_persistence_used(used_eps)
+        .with_refined_input(refined);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
     topchart::pipeline::write_quad_outputs(&out, &quad, &layout)
@@ -673,15 +678,17 @@ fn seeds_7129_7470_7663_paths_blocked_in_filled_basins() {
 // Named regression tests for failing seeds (owners: src/chart, src/trace) go here, ignored:
 // `known_failure! { seed_N_what = N, "owner: error"; }`.
 
-known_failure! {
-    // Genus 3, three arms, harmonic field with five maxima and five minima (a 30.1, b 60.3,
-    // d 4.25, 466 quads asked): caps with 16 to 28 corners. Chords of a 28-corner cap, its
-    // contour and the flow paths into it leave five curves through one input face (26, 27,
-    // 28, 29, 32) and a sliver (8e-15 of the squared diagonal) at every rhombus size and
-    // persistence retried, with the ring split, the legacy split and the Catmull-Clark
-    // refinement alike.
-    seed_19773_crowded_cap_chords_make_a_sliver = 19773,
-    "chart::layout: embedding made a near-degenerate triangle (crowded chords of a 28-corner cap)";
+/// Seed 19773 (session 11): `chart: chartification failed: embedding made a near-degenerate
+/// triangle` — genus 3, three arms, harmonic field with five maxima and five minima (a 30.1,
+/// b 60.3, d 4.25, 466 quads asked): caps with 16 to 28 corners. Chords of a 28-corner cap, its
+/// contour and the flow paths into it left five curves through one input face and a sliver
+/// (8e-15 of the squared diagonal) at every rhombus size, with the ring split, the legacy
+/// split and the Catmull–Clark refinement alike. Fixed by laying the same function out on the
+/// mesh split 1-to-4 when nothing else works (`pipeline::refined_layout`): the case is checked
+/// like every other (layout invariants against the input, quads, Euler characteristic).
+#[test]
+fn seed_19773_crowded_cap_chords_make_a_sliver() {
+    regression(19773);
 }
 
 // Open: hunt TOPCHART_SEED=5000 TOPCHART_CASES=100 (400 cases, after the rhombus-size retries):
@@ -709,8 +716,8 @@ known_failure! {
 // fixes): no layout failed; 1 case failed the quad check (10599, below). Hunts 12000, 13000:
 // 0 of 1600 failed; 14000: 1 of 800 (14054, a blocked continuation: passes, test above).
 // Hunts 16000 (800 cases), 17000 (400), 18000 (1200, session 11): 0 failed. Hunt
-// TOPCHART_SEED=19000 TOPCHART_CASES=200 (800 cases, session 11): 1 failed, seed 19773 (below;
-// it fails the same way on session 10's code, so it is older than session 11's changes). Hunt
+// TOPCHART_SEED=19000 TOPCHART_CASES=200 (800 cases, session 11): 1 failed, seed 19773 (it
+// failed the same way on session 10's code; passes since session 12, test above). Hunt
 // 20000 (800 cases, session 11's final code): 0 failed.
 //
 // Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)

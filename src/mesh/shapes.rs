@@ -122,13 +122,26 @@ pub fn torus(big: f64, small: f64, nu: usize, nv: usize) -> TriangleSoup {
 /// One step of midpoint (1-to-4) subdivision of an indexed triangle list. The original
 /// vertices keep their indices; edge midpoints follow.
 pub fn midpoint_subdivide(pos: &[[f64; 3]], tris: &[[u32; 3]]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let (pos, tris, _) = midpoint_subdivide_with_parents(pos, tris);
+    (pos, tris)
+}
+
+/// [`midpoint_subdivide`], also returning the edge `(a, b)` (`a < b`) each new vertex is the
+/// midpoint of (the `k`-th new vertex, index `pos.len() + k`, is the midpoint of `parents[k]`).
+#[allow(clippy::type_complexity)]
+pub fn midpoint_subdivide_with_parents(
+    pos: &[[f64; 3]],
+    tris: &[[u32; 3]],
+) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<(u32, u32)>) {
     let mut pos = pos.to_vec();
+    let mut parents: Vec<(u32, u32)> = Vec::with_capacity(tris.len() * 3 / 2);
     let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(tris.len() * 3 / 2);
     let mut out = Vec::with_capacity(tris.len() * 4);
     for &[a, b, c] in tris {
         let mut m = |x: u32, y: u32| -> u32 {
             let key = (x.min(y), x.max(y));
             *mid.entry(key).or_insert_with(|| {
+                parents.push(key);
                 let (p, q) = (pos[x as usize], pos[y as usize]);
                 pos.push([
                     (p[0] + q[0]) / 2.0,
@@ -144,7 +157,7 @@ pub fn midpoint_subdivide(pos: &[[f64; 3]], tris: &[[u32; 3]]) -> (Vec<[f64; 3]>
         out.push([ca, bc, c]);
         out.push([ab, bc, ca]);
     }
-    (pos, out)
+    (pos, out, parents)
 }
 
 /// Midpoint subdivision of a mesh, `levels` times (each level multiplies faces by 4).
