@@ -6,9 +6,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::field::laplacian::laplacian;
 use crate::field::{
     Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, SimpleFunction,
-    compute_field_prepared, prepare_field,
+    compute_field_prepared, prepare_field_with,
 };
 use crate::io::{IoError, PlyOut, PlyValues};
 use crate::mesh::{BuildInfo, InvalidMesh, MeshStats, TriMesh, TriangleSoup, shapes, soup_stats};
@@ -255,11 +256,28 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
     // ordering (which do not depend on where the extrema go) on the other.
+    // The Laplacian's weights are computed on the tips' core too, first: the preparation
+    // begins with the ordering and symbolic analysis, which need only the connectivity, and
+    // takes the weights from here when it gets to the numeric factorization.
+    let (weights_out, weights_in) = std::sync::mpsc::sync_channel(1);
     let (opts, prep) = rayon::join(
         // The diameter rule too (no tips, or `--extrema diameter`), so that its graph
         // searches also run beside the preparation.
-        || resolve_extrema(mesh, &cfg.field).with_diameter_extrema(mesh),
-        || prepare_field(mesh, &cfg.field),
+        move || {
+            if cfg.field.kind.uses_extrema() {
+                // A send fails only when the preparation is gone (it needs no weights).
+                let _ = weights_out.send(laplacian(mesh, cfg.field.laplacian));
+            }
+            drop(weights_out);
+            resolve_extrema(mesh, &cfg.field).with_diameter_extrema(mesh)
+        },
+        move || {
+            prepare_field_with(mesh, &cfg.field, || match weights_in.recv() {
+                Ok(l) => Ok(l?),
+                // The other side ended without sending (it panicked): compute them here.
+                Err(_) => Ok(laplacian(mesh, cfg.field.laplacian)?),
+            })
+        },
     );
     // A failed preparation is redone (and its error reported) after the constraints'.
     let field = compute_field_prepared(mesh, &opts, prep.ok().flatten())?;

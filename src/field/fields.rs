@@ -6,8 +6,8 @@ use crate::mesh::{TriMesh, VertexId};
 
 use super::geodesic::{diameter_endpoints, nearest_vertex};
 use super::grounded::GroundedSolver;
-use super::laplacian::{LaplacianKind, laplacian, lumped_mass};
-use super::solver::{DirichletSolver, MIXED_PRECISION_MIN, SolverError, SymmetricMatrix};
+use super::laplacian::{LaplacianKind, laplacian, laplacian_pattern, lumped_mass};
+use super::solver::{Cholesky, DirichletSolver, MIXED_PRECISION_MIN, SolverError, SymmetricMatrix};
 
 /// Which function drives the layout.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -360,20 +360,48 @@ pub struct FieldPrep {
 /// The constraint-independent part of `opts`'s field ([`FieldPrep`]); `Ok(None)` for fields
 /// without extrema (height, eigen, distance, values), which need no preparation.
 pub fn prepare_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Option<FieldPrep>, FieldError> {
+    prepare_field_with(mesh, opts, || Ok(laplacian(mesh, opts.laplacian)?))
+}
+
+/// [`prepare_field`] with the Laplacian (of `opts.laplacian`) from `weights`, asked for only
+/// once the fill-reducing ordering and the symbolic factorization — which need only the
+/// mesh's connectivity ([`laplacian_pattern`]) — are made: another core can compute the
+/// weights meanwhile ([`crate::pipeline::topology`]). The same preparation, bit for bit.
+pub fn prepare_field_with(
+    mesh: &TriMesh,
+    opts: &FieldOptions,
+    weights: impl FnOnce() -> Result<SymmetricMatrix, FieldError>,
+) -> Result<Option<FieldPrep>, FieldError> {
     if !opts.kind.uses_extrema() {
         return Ok(None);
     }
-    let l = laplacian(mesh, opts.laplacian)?;
     let harmonic = opts.kind == FieldKind::Harmonic;
-    let ordering = if harmonic {
-        super::ordering::fill_ordering(&l, ordering_positions(mesh))
+    let n = mesh.vertex_count();
+    // Mixed-precision factors solve by iteration, too slow for the capacitance method's
+    // several right-hand sides: big meshes factor the Dirichlet block instead.
+    let grounding = harmonic && n > 1 && n < MIXED_PRECISION_MIN;
+    let pattern = if harmonic {
+        laplacian_pattern(mesh).ok()
     } else {
         None
     };
-    // Mixed-precision factors solve by iteration, too slow for the capacitance method's
-    // several right-hand sides: big meshes factor the Dirichlet block instead.
-    let grounded = (harmonic && l.n() > 1 && l.n() < MIXED_PRECISION_MIN)
-        .then(|| GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()).ok())
+    let ordering = pattern
+        .as_ref()
+        .and_then(|p| super::ordering::fill_ordering(p, ordering_positions(mesh)));
+    let analysis = pattern
+        .as_ref()
+        .filter(|_| grounding)
+        .and_then(|p| Cholesky::analyse(p, ordering.as_deref()).ok());
+    drop(pattern);
+    let l = weights()?;
+    let grounded = grounding
+        .then(|| {
+            analysis
+                .as_ref()
+                .and_then(|a| GroundedSolver::new_analysed_unchecked(&l, 0, a))
+                .unwrap_or_else(|| GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()))
+                .ok()
+        })
         .flatten();
     Ok(Some(FieldPrep {
         kind: opts.kind.clone(),

@@ -14,7 +14,7 @@
 //! The result is the solution of the same linear system as
 //! [`super::solver::DirichletSolver`] gives (they differ at round-off level).
 
-use super::solver::{Cholesky, SolverError, SymmetricMatrix};
+use super::solver::{Analysis, Cholesky, SolverError, SymmetricMatrix};
 
 /// Largest free-row residual `|L x|` accepted, relative to `‖L‖∞ ‖x‖∞` (elimination with one
 /// refinement step reaches about 1e-16 on the shared meshes).
@@ -56,6 +56,37 @@ impl GroundedSolver {
             weight,
             factor,
         })
+    }
+
+    /// [`GroundedSolver::new_unchecked`] with the symbolic analysis `analysis` of `l`'s
+    /// pattern ([`Cholesky::analyse`], made e.g. from the mesh's connectivity before `l`'s
+    /// weights were known): the same factor. Grounding adds to an existing diagonal entry, so
+    /// the grounded matrix has `l`'s pattern. `None` when `l`'s pattern is not the analysed
+    /// one (the caller then factors without it).
+    pub fn new_analysed_unchecked(
+        l: &SymmetricMatrix,
+        ground: usize,
+        analysis: &Analysis,
+    ) -> Option<Result<Self, SolverError>> {
+        let n = l.n();
+        if ground >= n {
+            return Some(Err(SolverError::IndexOutOfRange { index: ground, n }));
+        }
+        let weight = l.get(ground, ground);
+        if !(weight > 0.0 && weight.is_finite()) {
+            return Some(Err(SolverError::NotPositiveDefinite));
+        }
+        let lg = match l.with_diagonal_entry_added(ground, weight) {
+            Ok(lg) => lg,
+            Err(e) => return Some(Err(e)),
+        };
+        let factor = Cholesky::factor_analysed_unchecked(lg, analysis)?;
+        Some(factor.map(|factor| Self {
+            n,
+            ground,
+            weight,
+            factor,
+        }))
     }
 
     /// Solves `(L x)_i = 0` off `constrained`, `x[constrained[k]] = values[k]`, for the `l` this
@@ -295,6 +326,46 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Analysed from the connectivity before the weights are known, the factor is the one
+    /// made from the weighted Laplacian: the same solutions, bit for bit; a matrix of
+    /// another pattern is refused.
+    #[test]
+    fn analysis_from_the_pattern_gives_the_same_factor() {
+        use crate::field::laplacian::laplacian_pattern;
+        let (m, l) = sphere();
+        let p = laplacian_pattern(&m).expect("pattern");
+        for kind in [
+            LaplacianKind::Clamped,
+            LaplacianKind::Cotangent,
+            LaplacianKind::Uniform,
+        ] {
+            let lk = laplacian(&m, kind).expect("L");
+            let ij = |t: Vec<(usize, usize, f64)>| -> Vec<(usize, usize)> {
+                t.into_iter().map(|(i, j, _)| (i, j)).collect()
+            };
+            assert_eq!(ij(lk.triplets()), ij(p.triplets()), "{kind:?}");
+        }
+        let ordering = crate::field::ordering::fill_ordering(&p, Some(m.positions()));
+        let analysis = Cholesky::analyse(&p, ordering.as_deref()).expect("analysis");
+        let a = GroundedSolver::new_analysed_unchecked(&l, 0, &analysis)
+            .expect("same pattern")
+            .expect("factor");
+        let b = GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()).expect("factor");
+        let (cons, vals) = ([3usize, 97, 400], [1.0, 0.0, 0.25]);
+        let (xa, xb) = (
+            a.dirichlet(&l, &cons, &vals).expect("solve"),
+            b.dirichlet(&l, &cons, &vals).expect("solve"),
+        );
+        assert!(xa.iter().zip(&xb).all(|(u, v)| u.to_bits() == v.to_bits()));
+        let other = SymmetricMatrix::from_laplacian_edges(l.n(), &[(0, 1, 1.0), (1, 2, 1.0)])
+            .expect("path");
+        assert!(GroundedSolver::new_analysed_unchecked(&other, 0, &analysis).is_none());
+        assert!(
+            GroundedSolver::new_analysed_unchecked(&l, l.n(), &analysis)
+                .is_some_and(|r| r.is_err())
+        );
     }
 
     /// Bad constraint lists are errors, not panics.

@@ -98,6 +98,17 @@ pub fn laplacian(mesh: &TriMesh, kind: LaplacianKind) -> Result<SymmetricMatrix,
     SymmetricMatrix::from_laplacian_edges(mesh.vertex_count(), &edge_weights(mesh, kind))
 }
 
+/// The sparsity pattern of [`laplacian`] (every kind has it: one entry per edge and vertex),
+/// with unit weights: from the connectivity alone, so that its fill-reducing ordering and
+/// symbolic factorization need not wait for the weights.
+pub fn laplacian_pattern(mesh: &TriMesh) -> Result<SymmetricMatrix, SolverError> {
+    let edges: Vec<(usize, usize, f64)> = mesh
+        .edges()
+        .map(|h| (mesh.from(h).idx(), mesh.to(h).idx(), 1.0))
+        .collect();
+    SymmetricMatrix::from_laplacian_edges(mesh.vertex_count(), &edges)
+}
+
 /// Lumped (barycentric) mass: one third of the area of the faces around each vertex.
 /// Vertices whose faces are all degenerate get a tiny positive mass so `M` stays invertible.
 pub fn lumped_mass(mesh: &TriMesh) -> Vec<f64> {

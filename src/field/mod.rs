@@ -23,7 +23,7 @@ pub mod solver;
 
 pub use fields::{
     Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, FieldPrep, compute_field,
-    compute_field_prepared, prepare_field,
+    compute_field_prepared, prepare_field, prepare_field_with,
 };
 pub use laplacian::LaplacianKind;
 pub use simple::SimpleFunction;

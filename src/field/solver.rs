@@ -747,6 +747,47 @@ struct Symbolic {
     pattern: Option<(Vec<usize>, Vec<usize>)>,
 }
 
+/// The symbolic analysis of `a`'s pattern with the fill-reducing ordering `perm` (minimum
+/// degree when `None`); with the pattern kept when `keep`.
+fn symbolic_of(
+    a: &SymmetricMatrix,
+    perm: Option<&[usize]>,
+    keep: bool,
+) -> Result<Symbolic, SolverError> {
+    let n = a.n;
+    let perm = perm.filter(|p| p.len() == n);
+    let inverse: Option<Vec<usize>> = perm.map(|p| {
+        let mut inv = vec![0usize; n];
+        for (k, &v) in p.iter().enumerate() {
+            inv[v] = k;
+        }
+        inv
+    });
+    let ordering = match (perm, &inverse) {
+        (Some(p), Some(inv)) => {
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(p, inv, n))
+        }
+        _ => SymmetricOrdering::Amd,
+    };
+    Ok(Symbolic {
+        cholesky: factorize_symbolic_cholesky(
+            a.as_faer().symbolic(),
+            Side::Lower,
+            ordering,
+            Default::default(),
+        )
+        .map_err(|e| SolverError::Internal(format!("{e:?}")))?,
+        pattern: keep.then(|| (a.col_ptr.clone(), a.row_idx.clone())),
+    })
+}
+
+/// The symbolic Cholesky analysis of a sparsity pattern, made before the matrix's values
+/// are known (a mesh Laplacian's pattern is its connectivity: analysed on one core while the
+/// weights are computed on the other); [`Cholesky::factor_analysed_unchecked`] factors a
+/// matrix of exactly that pattern with it. Made by [`Cholesky::analyse`].
+#[derive(Clone, Debug)]
+pub struct Analysis(Arc<Symbolic>);
+
 fn mem_buffer(req: StackReq) -> Result<MemBuffer, SolverError> {
     MemBuffer::try_new(req).map_err(|_| SolverError::OutOfMemory)
 }
@@ -812,6 +853,40 @@ impl Cholesky {
         Self::factor_reusing(a, precision, perm, Reuse::No, true)
     }
 
+    /// The symbolic analysis of `pattern` (its values do not matter) with the fill-reducing
+    /// ordering `perm` (minimum degree when `None`), for [`Cholesky::factor_analysed_unchecked`].
+    pub fn analyse(
+        pattern: &SymmetricMatrix,
+        perm: Option<&[usize]>,
+    ) -> Result<Analysis, SolverError> {
+        Ok(Analysis(Arc::new(symbolic_of(pattern, perm, true)?)))
+    }
+
+    /// Factors `a` with `analysis` — the same factor as [`Cholesky::factor_ordered_unchecked`]
+    /// with the analysis's ordering — without the condition check. `None` (nothing factored)
+    /// when `a`'s pattern is not the analysed one.
+    pub(crate) fn factor_analysed_unchecked(
+        a: SymmetricMatrix,
+        analysis: &Analysis,
+    ) -> Option<Result<Self, SolverError>> {
+        let same = analysis
+            .0
+            .pattern
+            .as_ref()
+            .is_some_and(|(c, r)| *c == a.col_ptr && *r == a.row_idx);
+        if !same || a.n == 0 {
+            return None;
+        }
+        let precision = Self::auto_precision(&a);
+        Some(Self::factor_reusing(
+            Cow::Owned(a),
+            precision,
+            None,
+            Reuse::Shared(Arc::clone(&analysis.0)),
+            false,
+        ))
+    }
+
     /// [`Cholesky::factor_owned`], keeping the matrix's pattern so that
     /// [`Cholesky::refactor_owned`] can reuse the symbolic analysis.
     pub fn factor_reusable(a: SymmetricMatrix) -> Result<Self, SolverError> {
@@ -865,33 +940,12 @@ impl Cholesky {
                 factor: Factor::Double(Vec::new()),
             });
         }
-        let inverse: Option<Vec<usize>> = perm.map(|p| {
-            let mut inv = vec![0usize; n];
-            for (k, &v) in p.iter().enumerate() {
-                inv[v] = k;
-            }
-            inv
-        });
-        let ordering = match (perm, &inverse) {
-            (Some(p), Some(inv)) => {
-                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(p, inv, n))
-            }
-            _ => SymmetricOrdering::Amd,
-        };
         let t_sym = std::time::Instant::now();
         let shared = match reuse {
             Reuse::Shared(s) => s,
-            Reuse::No | Reuse::Keep => Arc::new(Symbolic {
-                cholesky: factorize_symbolic_cholesky(
-                    a.as_faer().symbolic(),
-                    Side::Lower,
-                    ordering,
-                    Default::default(),
-                )
-                .map_err(|e| SolverError::Internal(format!("{e:?}")))?,
-                pattern: matches!(reuse, Reuse::Keep)
-                    .then(|| (a.col_ptr.clone(), a.row_idx.clone())),
-            }),
+            Reuse::No | Reuse::Keep => {
+                Arc::new(symbolic_of(&a, perm, matches!(reuse, Reuse::Keep))?)
+            }
         };
         let symbolic = &shared.cholesky;
         let t_sym = t_sym.elapsed().as_secs_f64();
