@@ -363,10 +363,11 @@ pub fn prepare_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Option<Field
     prepare_field_with(mesh, opts, || Ok(laplacian(mesh, opts.laplacian)?))
 }
 
-/// [`prepare_field`] with the Laplacian (of `opts.laplacian`) from `weights`, asked for only
-/// once the fill-reducing ordering and the symbolic factorization — which need only the
-/// mesh's connectivity ([`laplacian_pattern`]) — are made: another core can compute the
-/// weights meanwhile ([`crate::pipeline::topology`]). The same preparation, bit for bit.
+/// [`prepare_field`] with the Laplacian (of `opts.laplacian`) from `weights`. For a harmonic
+/// field below [`MIXED_PRECISION_MIN`] vertices the weights are asked for only once the
+/// fill-reducing ordering and the symbolic factorization of the grounded Laplacian — which
+/// need only the mesh's connectivity ([`laplacian_pattern`]) — are made: another core can
+/// compute them meanwhile ([`crate::pipeline::topology`]). The same preparation, bit for bit.
 pub fn prepare_field_with(
     mesh: &TriMesh,
     opts: &FieldOptions,
@@ -380,29 +381,40 @@ pub fn prepare_field_with(
     // Mixed-precision factors solve by iteration, too slow for the capacitance method's
     // several right-hand sides: big meshes factor the Dirichlet block instead.
     let grounding = harmonic && n > 1 && n < MIXED_PRECISION_MIN;
-    let pattern = if harmonic {
-        laplacian_pattern(mesh).ok()
-    } else {
-        None
-    };
+    if !grounding {
+        // No factor to prepare (and, from MIXED_PRECISION_MIN vertices, no room for a second
+        // matrix the size of the Laplacian beside it): the weights, then their ordering.
+        let l = weights()?;
+        let ordering = harmonic
+            .then(|| super::ordering::fill_ordering(&l, ordering_positions(mesh)))
+            .flatten();
+        return Ok(Some(FieldPrep {
+            kind: opts.kind.clone(),
+            laplacian_kind: opts.laplacian,
+            laplacian: l,
+            ordering,
+            grounded: None,
+        }));
+    }
+    let pattern = laplacian_pattern(mesh).ok();
     let ordering = pattern
         .as_ref()
         .and_then(|p| super::ordering::fill_ordering(p, ordering_positions(mesh)));
     let analysis = pattern
         .as_ref()
-        .filter(|_| grounding)
         .and_then(|p| Cholesky::analyse(p, ordering.as_deref()).ok());
     drop(pattern);
     let l = weights()?;
-    let grounded = grounding
-        .then(|| {
-            analysis
-                .as_ref()
-                .and_then(|a| GroundedSolver::new_analysed_unchecked(&l, 0, a))
-                .unwrap_or_else(|| GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()))
-                .ok()
-        })
-        .flatten();
+    // (Should the pattern have failed, the ordering is the weights' own.)
+    let ordering = match ordering {
+        Some(o) => Some(o),
+        None => super::ordering::fill_ordering(&l, ordering_positions(mesh)),
+    };
+    let grounded = analysis
+        .as_ref()
+        .and_then(|a| GroundedSolver::new_analysed_unchecked(&l, 0, a))
+        .unwrap_or_else(|| GroundedSolver::new_unchecked(&l, 0, ordering.as_deref()))
+        .ok();
     Ok(Some(FieldPrep {
         kind: opts.kind.clone(),
         laplacian_kind: opts.laplacian,
