@@ -229,6 +229,12 @@ impl Builder {
     /// Stop set: the edges and vertices of the given contours.
     fn contour_stops(&self, contours: &[usize]) -> Stops {
         let mut s = Stops::default();
+        let total: usize = contours
+            .iter()
+            .map(|&c| self.contour_vertices(c).len())
+            .sum();
+        s.edges.reserve(total);
+        s.vertices.reserve(total);
         for &c in contours {
             let vs = self.contour_vertices(c);
             for i in 0..vs.len() {
@@ -2622,7 +2628,7 @@ impl CapFaces {
 fn cap_faces(b: &Builder, center: VertexId, c: usize) -> Vec<FaceId> {
     let curve = b.contour_curve[c];
     let mesh = &b.mesh;
-    let mut seen: HashSet<u32> = HashSet::new();
+    let mut seen: crate::mesh::ids::IdHashSet<u32> = Default::default();
     let mut stack: Vec<FaceId> = Vec::new();
     for h in mesh.outgoing(center) {
         let f = mesh.face(h);

@@ -1,5 +1,6 @@
 //! Faces grouped into regions bounded by cut edges (flood fill), with boundary loops.
 
+use crate::mesh::ids::{IdHashMap, IdHashSet};
 use crate::mesh::{FaceId, HalfedgeId, TriMesh, VertexId};
 
 use super::curves::Curves;
@@ -17,6 +18,21 @@ impl Regions {
     /// Flood-fills the faces of `mesh`, never crossing an edge of `curves`.
     pub fn compute(mesh: &TriMesh, curves: &Curves) -> Regions {
         let nf = mesh.face_count();
+        // The cut half-edges, marked once from the curves' edges (a few per cent of the
+        // mesh's) instead of a map lookup for every half-edge of every face.
+        let nv = mesh.vertex_count();
+        let mut cut = vec![false; mesh.halfedge_count()];
+        for &(a, b) in curves.edges.keys() {
+            let (a, b) = (VertexId(a), VertexId(b));
+            if a.idx() >= nv || b.idx() >= nv {
+                continue;
+            }
+            for (x, y) in [(a, b), (b, a)] {
+                if let Some(h) = mesh.find_halfedge(x, y) {
+                    cut[h.idx()] = true;
+                }
+            }
+        }
         let mut of_face = vec![u32::MAX; nf];
         let mut faces: Vec<Vec<FaceId>> = Vec::new();
         let mut stack = Vec::new();
@@ -31,7 +47,7 @@ impl Regions {
             while let Some(f) = stack.pop() {
                 list.push(f);
                 for h in mesh.face_halfedges(f) {
-                    if curves.is_cut(mesh.from(h), mesh.to(h)) {
+                    if cut[h.idx()] {
                         continue;
                     }
                     let t = mesh.twin(h);
@@ -78,14 +94,14 @@ impl Regions {
     /// `None` if the boundary is not a union of simple loops (a pinched region).
     pub fn boundary_loops(&self, mesh: &TriMesh, r: u32) -> Option<Vec<Vec<VertexId>>> {
         let b = self.boundary(mesh, r);
-        let mut next: std::collections::HashMap<u32, HalfedgeId> =
-            std::collections::HashMap::with_capacity(b.len());
+        let mut next: IdHashMap<u32, HalfedgeId> =
+            IdHashMap::with_capacity_and_hasher(b.len(), Default::default());
         for &h in &b {
             if next.insert(mesh.from(h).0, h).is_some() {
                 return None;
             }
         }
-        let mut used = std::collections::HashSet::new();
+        let mut used: IdHashSet<u32> = IdHashSet::default();
         let mut loops = Vec::new();
         for &h0 in &b {
             if used.contains(&h0.0) {
@@ -110,8 +126,8 @@ impl Regions {
 
     /// Euler characteristic `V − E + F` of the closure of region `r`.
     pub fn euler_characteristic(&self, mesh: &TriMesh, r: u32) -> i64 {
-        let mut vs = std::collections::HashSet::new();
-        let mut es = std::collections::HashSet::new();
+        let mut vs: IdHashSet<u32> = IdHashSet::default();
+        let mut es: IdHashSet<(u32, u32)> = IdHashSet::default();
         for &f in &self.faces[r as usize] {
             for h in mesh.face_halfedges(f) {
                 vs.insert(mesh.from(h).0);

@@ -16,7 +16,7 @@
 //! in each of its two charts, so the pairing graph has degree two: its components (chains)
 //! are paths or cycles, and one count per chain satisfies every constraint.
 
-use std::collections::HashMap;
+use crate::mesh::ids::IdHashMap;
 
 use super::{ChartKind, Layout};
 use crate::mesh::trimesh::{norm, sub};
@@ -177,7 +177,7 @@ impl SideLayout {
     pub fn new(layout: &Layout) -> Result<Self, SidesError> {
         let mesh = &layout.mesh;
         let mut sides: Vec<Side> = Vec::new();
-        let mut by_edge: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut by_edge: IdHashMap<(u32, u32), u32> = IdHashMap::default();
         let mut charts = Vec::with_capacity(layout.charts.len());
         for c in &layout.charts {
             let n = match c.kind {
@@ -202,7 +202,7 @@ impl SideLayout {
                 corners.reverse();
             }
             // Start the boundary at corner 0 and locate every corner.
-            let pos: HashMap<u32, usize> =
+            let pos: IdHashMap<u32, usize> =
                 boundary.iter().enumerate().map(|(i, v)| (v.0, i)).collect();
             if pos.len() != boundary.len() {
                 return Err(lerr(format!(
@@ -336,7 +336,7 @@ impl SideLayout {
                 uf.union(r.sides[a].0, r.sides[b].0);
             }
         }
-        let mut chain_of_root: HashMap<u32, u32> = HashMap::new();
+        let mut chain_of_root: IdHashMap<u32, u32> = IdHashMap::default();
         let mut chains: Vec<Chain> = Vec::new();
         for g in 0..sides.len() as u32 {
             let root = uf.find(g);
