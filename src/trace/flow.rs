@@ -161,15 +161,17 @@ pub trait StopSet {
     fn is_stop_vertex(&self, v: VertexId) -> bool;
 }
 
-/// A set of undirected edges, stored as sorted vertex pairs.
+/// A set of undirected edges, stored as sorted vertex pairs packed into one word (one
+/// hashing round per lookup instead of two).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct EdgeSet {
-    edges: IdHashSet<(VertexId, VertexId)>,
+    edges: IdHashSet<u64>,
 }
 
 #[inline]
-fn edge_key(a: VertexId, b: VertexId) -> (VertexId, VertexId) {
-    if a <= b { (a, b) } else { (b, a) }
+fn edge_key(a: VertexId, b: VertexId) -> u64 {
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    (u64::from(a.0) << 32) | u64::from(b.0)
 }
 
 impl EdgeSet {
@@ -239,7 +241,9 @@ impl EdgeSet {
 
     /// The edges as sorted pairs, in no particular order.
     pub fn iter(&self) -> impl Iterator<Item = (VertexId, VertexId)> + '_ {
-        self.edges.iter().copied()
+        self.edges
+            .iter()
+            .map(|&k| (VertexId((k >> 32) as u32), VertexId(k as u32)))
     }
 }
 
@@ -263,11 +267,26 @@ impl StopSet for EdgeSet {
     }
 }
 
-/// A set of vertices.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+/// A set of vertices: one bit per vertex id (ids are dense; the flow tracer asks membership
+/// at every step, and the layout builds barrier sets of every embedded curve before each
+/// path — hashing dominated both).
+#[derive(Clone, Debug, Default)]
 pub struct VertexSet {
-    vertices: IdHashSet<VertexId>,
+    words: Vec<u64>,
+    len: usize,
 }
+
+impl PartialEq for VertexSet {
+    fn eq(&self, other: &Self) -> bool {
+        let n = self.words.len().max(other.words.len());
+        self.len == other.len
+            && (0..n).all(|k| {
+                self.words.get(k).copied().unwrap_or(0) == other.words.get(k).copied().unwrap_or(0)
+            })
+    }
+}
+
+impl Eq for VertexSet {}
 
 impl VertexSet {
     /// An empty set.
@@ -277,51 +296,81 @@ impl VertexSet {
 
     /// Adds `v`; returns whether it was new.
     pub fn insert(&mut self, v: VertexId) -> bool {
-        self.vertices.insert(v)
+        let (w, bit) = (v.idx() >> 6, 1u64 << (v.idx() & 63));
+        if w >= self.words.len() {
+            self.words.resize(w + 1, 0);
+        }
+        let fresh = self.words[w] & bit == 0;
+        self.words[w] |= bit;
+        self.len += usize::from(fresh);
+        fresh
     }
 
     /// Removes `v`; returns whether it was present.
     pub fn remove(&mut self, v: VertexId) -> bool {
-        self.vertices.remove(&v)
+        let (w, bit) = (v.idx() >> 6, 1u64 << (v.idx() & 63));
+        match self.words.get_mut(w) {
+            Some(x) if *x & bit != 0 => {
+                *x &= !bit;
+                self.len -= 1;
+                true
+            }
+            _ => false,
+        }
     }
 
     /// Whether `v` is in the set.
+    #[inline]
     pub fn contains(&self, v: VertexId) -> bool {
-        self.vertices.contains(&v)
+        self.words
+            .get(v.idx() >> 6)
+            .is_some_and(|x| x & (1u64 << (v.idx() & 63)) != 0)
     }
 
     /// Number of vertices.
     pub fn len(&self) -> usize {
-        self.vertices.len()
+        self.len
     }
 
-    /// Makes room for `additional` more vertices (clones keep the room).
+    /// Makes room for vertices up to id `additional` more than the largest so far (a hint;
+    /// the bits grow as needed).
     pub fn reserve(&mut self, additional: usize) {
-        self.vertices.reserve(additional);
+        self.words.reserve(additional.div_ceil(64));
     }
 
     /// Whether the set is empty.
     pub fn is_empty(&self) -> bool {
-        self.vertices.is_empty()
+        self.len == 0
     }
 
-    /// The vertices, in no particular order.
+    /// The vertices, in ascending order.
     pub fn iter(&self) -> impl Iterator<Item = VertexId> + '_ {
-        self.vertices.iter().copied()
+        self.words.iter().enumerate().flat_map(|(k, &w)| {
+            let mut w = w;
+            std::iter::from_fn(move || {
+                (w != 0).then(|| {
+                    let b = w.trailing_zeros() as usize;
+                    w &= w - 1;
+                    VertexId::new(k * 64 + b)
+                })
+            })
+        })
     }
 }
 
 impl FromIterator<VertexId> for VertexSet {
     fn from_iter<I: IntoIterator<Item = VertexId>>(iter: I) -> Self {
-        Self {
-            vertices: iter.into_iter().collect(),
-        }
+        let mut s = Self::new();
+        s.extend(iter);
+        s
     }
 }
 
 impl Extend<VertexId> for VertexSet {
     fn extend<I: IntoIterator<Item = VertexId>>(&mut self, iter: I) {
-        self.vertices.extend(iter);
+        for v in iter {
+            self.insert(v);
+        }
     }
 }
 
@@ -373,11 +422,29 @@ impl StopSet for Stops {
 /// path may lie on it. Embedded iso-contours run through input vertices snapped onto them,
 /// which are a little off the level, so a monotone path running near the level could
 /// otherwise cross one back and forth — each crossing a chart corner. Stop points are exempt.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default)]
 pub struct CrossOnce {
-    edges: IdHashMap<(VertexId, VertexId), u32>,
-    vertices: IdHashMap<VertexId, u32>,
+    edges: IdHashMap<u64, u32>,
+    /// The curve of every vertex by id ([`NO_CURVE`]: none; ids are dense).
+    vertices: Vec<u32>,
+    /// How many vertices have a curve.
+    on_curves: usize,
 }
+
+/// No curve, in [`CrossOnce`]'s vertex table.
+const NO_CURVE: u32 = u32::MAX;
+
+impl PartialEq for CrossOnce {
+    fn eq(&self, other: &Self) -> bool {
+        let n = self.vertices.len().max(other.vertices.len());
+        let at = |t: &[u32], k: usize| t.get(k).copied().unwrap_or(NO_CURVE);
+        self.edges == other.edges
+            && self.on_curves == other.on_curves
+            && (0..n).all(|k| at(&self.vertices, k) == at(&other.vertices, k))
+    }
+}
+
+impl Eq for CrossOnce {}
 
 impl CrossOnce {
     /// No curves.
@@ -394,19 +461,25 @@ impl CrossOnce {
                 .insert(edge_key(chain[i], chain[(i + 1) % n]), id);
         }
         for &v in chain {
-            self.vertices.entry(v).or_insert(id);
+            if v.idx() >= self.vertices.len() {
+                self.vertices.resize(v.idx() + 1, NO_CURVE);
+            }
+            let slot = &mut self.vertices[v.idx()];
+            if *slot == NO_CURVE {
+                *slot = id;
+                self.on_curves += 1;
+            }
         }
     }
 
     /// Whether no curve was added.
     pub fn is_empty(&self) -> bool {
-        self.vertices.is_empty()
+        self.on_curves == 0
     }
 
     /// Makes room for curves with `additional` more vertices (and edges) in all.
     pub fn reserve(&mut self, additional: usize) {
         self.edges.reserve(additional);
-        self.vertices.reserve(additional);
     }
 
     /// The curve point `p` lies on, if any.
@@ -415,7 +488,11 @@ impl CrossOnce {
             return None;
         }
         match p {
-            SurfacePoint::Vertex(v) => self.vertices.get(&v).copied(),
+            SurfacePoint::Vertex(v) => self
+                .vertices
+                .get(v.idx())
+                .copied()
+                .filter(|&c| c != NO_CURVE),
             SurfacePoint::Edge(h, _) => {
                 self.edges.get(&edge_key(mesh.from(h), mesh.to(h))).copied()
             }
@@ -827,7 +904,7 @@ fn sort_candidates(c: &mut [Cand]) {
 #[derive(Default)]
 struct Search {
     dead_vertices: IdHashSet<(VertexId, FaceId, u64)>,
-    dead_edges: IdHashMap<((VertexId, VertexId), FaceId, u64), f64>,
+    dead_edges: IdHashMap<(u64, FaceId, u64), f64>,
     dead_faces: IdHashMap<(FaceId, u64), f64>,
 }
 
@@ -1338,6 +1415,51 @@ fn along_edge(loc: InFace, c: usize) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bitset vertex set behaves as a set: membership, removal, its size, ascending
+    /// iteration, and equality that does not depend on how far it ever grew.
+    #[test]
+    fn vertex_bitset_is_a_set() {
+        let mut s = VertexSet::new();
+        assert!(s.is_empty() && !s.contains(VertexId::new(5)));
+        for v in [130, 5, 64, 63, 5, 0] {
+            s.insert(VertexId::new(v));
+        }
+        assert_eq!(s.len(), 5);
+        let got: Vec<usize> = s.iter().map(|v| v.idx()).collect();
+        assert_eq!(got, vec![0, 5, 63, 64, 130]);
+        assert!(s.remove(VertexId::new(130)) && !s.remove(VertexId::new(130)));
+        assert!(!s.remove(VertexId::new(100_000)));
+        let small: VertexSet = [0, 5, 63, 64].map(VertexId::new).into_iter().collect();
+        assert_eq!(s, small);
+        assert!(!s.contains(VertexId::new(130)) && s.contains(VertexId::new(64)));
+    }
+
+    /// The cross-once table names the curve of a vertex or edge (the first curve a shared
+    /// vertex was added with) and nothing else.
+    #[test]
+    fn cross_once_names_the_first_curve_of_a_point() {
+        let m = match TriMesh::from_soup(&crate::mesh::shapes::octahedron()) {
+            Ok((m, _)) => m,
+            Err(e) => panic!("octahedron: {e}"),
+        };
+        let mut c = CrossOnce::new();
+        assert!(c.is_empty());
+        let (a, b, d) = (VertexId::new(0), VertexId::new(2), VertexId::new(1));
+        c.insert_chain(7, &[a, b], false);
+        c.insert_chain(9, &[b, d], false);
+        assert!(!c.is_empty());
+        assert_eq!(c.curve_of(&m, SurfacePoint::Vertex(b)), Some(7));
+        assert_eq!(c.curve_of(&m, SurfacePoint::Vertex(d)), Some(9));
+        assert_eq!(c.curve_of(&m, SurfacePoint::Vertex(VertexId::new(5))), None);
+        if let Some(h) = m.find_halfedge(d, b) {
+            assert_eq!(c.curve_of(&m, SurfacePoint::Edge(h, 0.5)), Some(9));
+        }
+        let mut same = CrossOnce::new();
+        same.insert_chain(7, &[a, b], false);
+        same.insert_chain(9, &[b, d], false);
+        assert_eq!(c, same);
+    }
     use crate::mesh::shapes;
 
     fn sphere(level: u32) -> TriMesh {
