@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::field::laplacian::laplacian;
 use crate::field::{
     Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, SimpleFunction,
-    compute_field_prepared, prepare_field_with,
+    compute_field_prepared, prepare_field_with, prepares_grounded,
 };
 use crate::io::{IoError, PlyOut, PlyValues};
 use crate::mesh::{BuildInfo, InvalidMesh, MeshStats, TriMesh, TriangleSoup, shapes, soup_stats};
@@ -256,15 +256,17 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
     // ordering (which do not depend on where the extrema go) on the other.
-    // The Laplacian's weights are computed on the tips' core too, first: the preparation
-    // begins with the ordering and symbolic analysis, which need only the connectivity, and
-    // takes the weights from here when it gets to the numeric factorization.
+    // Where the preparation factors the grounded Laplacian, the weights are computed on the
+    // tips' core, first: the preparation begins with the ordering and symbolic analysis,
+    // which need only the connectivity, and takes the weights from here when it gets to the
+    // numeric factorization. (Elsewhere it needs them at once: it computes them itself.)
+    let overlap = prepares_grounded(&cfg.field, mesh.vertex_count());
     let (weights_out, weights_in) = std::sync::mpsc::sync_channel(1);
     let (opts, prep) = rayon::join(
         // The diameter rule too (no tips, or `--extrema diameter`), so that its graph
         // searches also run beside the preparation.
         move || {
-            if cfg.field.kind.uses_extrema() {
+            if overlap {
                 // A send fails only when the preparation is gone (it needs no weights).
                 let _ = weights_out.send(laplacian(mesh, cfg.field.laplacian));
             }
@@ -274,7 +276,7 @@ pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
         move || {
             prepare_field_with(mesh, &cfg.field, || match weights_in.recv() {
                 Ok(l) => Ok(l?),
-                // The other side ended without sending (it panicked): compute them here.
+                // Not sent (no overlap, or the other side panicked): computed here.
                 Err(_) => Ok(laplacian(mesh, cfg.field.laplacian)?),
             })
         },

@@ -363,6 +363,15 @@ pub fn prepare_field(mesh: &TriMesh, opts: &FieldOptions) -> Result<Option<Field
     prepare_field_with(mesh, opts, || Ok(laplacian(mesh, opts.laplacian)?))
 }
 
+/// Whether [`prepare_field`] factors the grounded Laplacian for `opts` on a mesh of `n`
+/// vertices (a harmonic field below [`MIXED_PRECISION_MIN`] vertices: mixed-precision factors
+/// solve by iteration, too slow for the capacitance method's several right-hand sides, so big
+/// meshes factor the Dirichlet block once the extrema are known) — and so whether
+/// [`prepare_field_with`] asks for the weights only after its symbolic analysis.
+pub fn prepares_grounded(opts: &FieldOptions, n: usize) -> bool {
+    opts.kind == FieldKind::Harmonic && n > 1 && n < MIXED_PRECISION_MIN
+}
+
 /// [`prepare_field`] with the Laplacian (of `opts.laplacian`) from `weights`. For a harmonic
 /// field below [`MIXED_PRECISION_MIN`] vertices the weights are asked for only once the
 /// fill-reducing ordering and the symbolic factorization of the grounded Laplacian — which
@@ -377,10 +386,7 @@ pub fn prepare_field_with(
         return Ok(None);
     }
     let harmonic = opts.kind == FieldKind::Harmonic;
-    let n = mesh.vertex_count();
-    // Mixed-precision factors solve by iteration, too slow for the capacitance method's
-    // several right-hand sides: big meshes factor the Dirichlet block instead.
-    let grounding = harmonic && n > 1 && n < MIXED_PRECISION_MIN;
+    let grounding = prepares_grounded(opts, mesh.vertex_count());
     if !grounding {
         // No factor to prepare (and, from MIXED_PRECISION_MIN vertices, no room for a second
         // matrix the size of the Laplacian beside it): the weights, then their ordering.

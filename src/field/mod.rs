@@ -23,7 +23,7 @@ pub mod solver;
 
 pub use fields::{
     Anchor, ExtremaRule, Field, FieldError, FieldKind, FieldOptions, FieldPrep, compute_field,
-    compute_field_prepared, prepare_field, prepare_field_with,
+    compute_field_prepared, prepare_field, prepare_field_with, prepares_grounded,
 };
 pub use laplacian::LaplacianKind;
 pub use simple::SimpleFunction;
