@@ -718,7 +718,8 @@ fn seed_19773_crowded_cap_chords_make_a_sliver() {
 // Hunts 16000 (800 cases), 17000 (400), 18000 (1200, session 11): 0 failed. Hunt
 // TOPCHART_SEED=19000 TOPCHART_CASES=200 (800 cases, session 11): 1 failed, seed 19773 (it
 // failed the same way on session 10's code; passes since session 12, test above). Hunt
-// 20000 (800 cases, session 11's final code): 0 failed.
+// 20000 (800 cases, session 11's final code): 0 failed. Hunt 21000 (800 cases, session 12,
+// with the refined-input fallback): 0 failed, 0 known failures, 0 tolerated layout errors.
 //
 // Open, quad quality (src/quad), not listed as tests: 84.8% (seed 9690) and 89.7% (seed 10599)
 // of the quads face like the input, the suite asks 90%. 9690 asks for 621 quads on a layout
