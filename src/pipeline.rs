@@ -255,11 +255,11 @@ pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
 pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
-    // ordering (which do not depend on where the extrema go) on the other.
-    // Where the preparation factors the grounded Laplacian, the weights are computed on the
-    // tips' core, first: the preparation begins with the ordering and symbolic analysis,
-    // which need only the connectivity, and takes the weights from here when it gets to the
-    // numeric factorization. (Elsewhere it needs them at once: it computes them itself.)
+    // ordering (which do not depend on where the extrema go) on the other. Where the
+    // preparation factors the grounded Laplacian, the tips' core computes the weights first:
+    // the preparation begins with the ordering and symbolic analysis, which need only the
+    // connectivity, and takes the weights from here at the numeric factorization. (Elsewhere
+    // it needs them at once and computes them itself.)
     let overlap = prepares_grounded(&cfg.field, mesh.vertex_count());
     let (weights_out, weights_in) = std::sync::mpsc::sync_channel(1);
     let (opts, prep) = rayon::join(

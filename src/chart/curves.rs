@@ -100,8 +100,23 @@ impl Curves {
         self.synced = log.len();
     }
 
-    /// Whether `a–b` is a cut edge.
-    pub fn is_cut(&self, a: VertexId, b: VertexId) -> bool {
-        self.edges.contains_key(&key(a, b))
+    /// For every half-edge of `mesh`, whether its edge is a cut edge: marked from the curves'
+    /// edges (a few per cent of the mesh's), for flood fills that would otherwise look every
+    /// half-edge up.
+    pub fn cut_halfedges(&self, mesh: &TriMesh) -> Vec<bool> {
+        let nv = mesh.vertex_count();
+        let mut cut = vec![false; mesh.halfedge_count()];
+        for &(a, b) in self.edges.keys() {
+            let (a, b) = (VertexId(a), VertexId(b));
+            if a.idx() >= nv || b.idx() >= nv {
+                continue;
+            }
+            for (x, y) in [(a, b), (b, a)] {
+                if let Some(h) = mesh.find_halfedge(x, y) {
+                    cut[h.idx()] = true;
+                }
+            }
+        }
+        cut
     }
 }

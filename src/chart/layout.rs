@@ -234,7 +234,6 @@ impl Builder {
             .map(|&c| self.contour_vertices(c).len())
             .sum();
         s.edges.reserve(total);
-        s.vertices.reserve(total);
         for &c in contours {
             let vs = self.contour_vertices(c);
             for i in 0..vs.len() {
@@ -268,7 +267,6 @@ impl Builder {
                     .max()
                     .unwrap_or(0);
                 options.barrier_edges.reserve(longest);
-                options.barrier_vertices.reserve(longest);
                 let c = Rc::new(BarrierCache {
                     chains: self.curves.chains.clone(),
                     options,
@@ -300,8 +298,6 @@ impl Builder {
             }
         }
         o.barrier_edges.reserve(paths);
-        o.barrier_vertices
-            .reserve(paths + self.saddles.len() + contours);
         o.no_along.reserve(contours);
         o.cross_once.reserve(contours);
         for ch in &self.curves.chains {

@@ -18,21 +18,7 @@ impl Regions {
     /// Flood-fills the faces of `mesh`, never crossing an edge of `curves`.
     pub fn compute(mesh: &TriMesh, curves: &Curves) -> Regions {
         let nf = mesh.face_count();
-        // The cut half-edges, marked once from the curves' edges (a few per cent of the
-        // mesh's) instead of a map lookup for every half-edge of every face.
-        let nv = mesh.vertex_count();
-        let mut cut = vec![false; mesh.halfedge_count()];
-        for &(a, b) in curves.edges.keys() {
-            let (a, b) = (VertexId(a), VertexId(b));
-            if a.idx() >= nv || b.idx() >= nv {
-                continue;
-            }
-            for (x, y) in [(a, b), (b, a)] {
-                if let Some(h) = mesh.find_halfedge(x, y) {
-                    cut[h.idx()] = true;
-                }
-            }
-        }
+        let cut = curves.cut_halfedges(mesh);
         let mut of_face = vec![u32::MAX; nf];
         let mut faces: Vec<Vec<FaceId>> = Vec::new();
         let mut stack = Vec::new();

@@ -747,6 +747,15 @@ struct Symbolic {
     pattern: Option<(Vec<usize>, Vec<usize>)>,
 }
 
+impl Symbolic {
+    /// Whether this analysis was kept for `a`'s pattern (so it can factor `a`).
+    fn is_for(&self, a: &SymmetricMatrix) -> bool {
+        self.pattern
+            .as_ref()
+            .is_some_and(|(c, r)| *c == a.col_ptr && *r == a.row_idx)
+    }
+}
+
 /// The symbolic analysis of `a`'s pattern with the fill-reducing ordering `perm` (minimum
 /// degree when `None`); with the pattern kept when `keep`.
 fn symbolic_of(
@@ -869,12 +878,7 @@ impl Cholesky {
         a: SymmetricMatrix,
         analysis: &Analysis,
     ) -> Option<Result<Self, SolverError>> {
-        let same = analysis
-            .0
-            .pattern
-            .as_ref()
-            .is_some_and(|(c, r)| *c == a.col_ptr && *r == a.row_idx);
-        if !same || a.n == 0 {
+        if !analysis.0.is_for(&a) || a.n == 0 {
             return None;
         }
         let precision = Self::auto_precision(&a);
@@ -908,14 +912,7 @@ impl Cholesky {
     fn refactor_owned_checked(&self, a: SymmetricMatrix, check: bool) -> Result<Self, SolverError> {
         let precision = Self::auto_precision(&a);
         let reuse = match &self.symbolic {
-            Some(s)
-                if a.n == self.n
-                    && s.pattern
-                        .as_ref()
-                        .is_some_and(|(c, r)| *c == a.col_ptr && *r == a.row_idx) =>
-            {
-                Reuse::Shared(Arc::clone(s))
-            }
+            Some(s) if a.n == self.n && s.is_for(&a) => Reuse::Shared(Arc::clone(s)),
             _ => Reuse::Keep,
         };
         Self::factor_reusing(Cow::Owned(a), precision, None, reuse, check)

@@ -332,12 +332,6 @@ impl VertexSet {
         self.len
     }
 
-    /// Makes room for vertices up to id `additional` more than the largest so far (a hint;
-    /// the bits grow as needed).
-    pub fn reserve(&mut self, additional: usize) {
-        self.words.reserve(additional.div_ceil(64));
-    }
-
     /// Whether the set is empty.
     pub fn is_empty(&self) -> bool {
         self.len == 0
@@ -477,7 +471,8 @@ impl CrossOnce {
         self.on_curves == 0
     }
 
-    /// Makes room for curves with `additional` more vertices (and edges) in all.
+    /// Makes room for curves with `additional` more edges in all (the vertex table grows
+    /// with the largest id).
     pub fn reserve(&mut self, additional: usize) {
         self.edges.reserve(additional);
     }
