@@ -4,12 +4,14 @@
 //! A connected mesh's Laplacian `L` is singular (constants are in its kernel); grounded at one
 //! vertex `g`, `L_g = L + w e_g e_gᵀ` is positive definite and can be factored before anyone
 //! knows where the field's extrema go — on one core while the other core looks for them. A
-//! Dirichlet problem `x_C = v`, `(L x)_i = b_i` off `C` is then solved with `|S|` columns of
-//! `L_g⁻¹` (`S = C ∪ {g}`) and an `|S| × |S|` dense system: `L_g x` differs from `b` only on
-//! `S`, so `x = L_g⁻¹ b̃ + G μ` with `b̃` the right-hand side zeroed on `S`,
-//! `G = L_g⁻¹ E_S`, and `μ` fixed by the `|S|` conditions `x_c = v_c` (and, when `g` is free,
-//! `(L x)_g = b_g`, i.e. `μ_g − w x_g = b_g`). One step of iterative refinement follows, as
-//! for [`super::solver::DirichletSolver`] solves of harmonic fields.
+//! Dirichlet problem `x_C = v`, `(L x)_i = b_i` off `C` is then solved with an `|S| × |S|`
+//! dense system (`S = C ∪ {g}`): `L_g x` differs from `b` only on `S`, so
+//! `x = L_g⁻¹ (b̃ + E_S μ)` with `b̃` the right-hand side zeroed on `S` and `μ` fixed by the
+//! `|S|` conditions `x_c = v_c` (and, when `g` is free, `(L x)_g = b_g`, i.e.
+//! `μ_g − w x_g = b_g`). Those conditions need only the block `(L_g⁻¹)_{S,S}`, which the
+//! factor gives from forward solves along elimination-tree paths
+//! ([`Cholesky::inverse_block`]), so a field costs one solve, not `|S|`. A step of iterative
+//! refinement follows where the residual asks for it ([`REFINE_ABOVE`]).
 //!
 //! The result is the solution of the same linear system as
 //! [`super::solver::DirichletSolver`] gives (they differ at round-off level).
@@ -19,6 +21,12 @@ use super::solver::{Analysis, Cholesky, SolverError, SymmetricMatrix};
 /// Largest free-row residual `|L x|` accepted, relative to `‖L‖∞ ‖x‖∞` (elimination with one
 /// refinement step reaches about 1e-16 on the shared meshes).
 pub const RESIDUAL_TOLERANCE: f64 = 1e-12;
+
+/// Relative residual (as for [`RESIDUAL_TOLERANCE`]) above which a solution gets a step of
+/// iterative refinement. The first solution is at 1e-16–1e-15 on the shared meshes, where a
+/// step does not improve it: it is for systems whose capacitance matrix or factor lost
+/// digits.
+pub const REFINE_ABOVE: f64 = 1e-14;
 
 /// `L_g = L + w e_g e_gᵀ`, factored. Made by [`GroundedSolver::new_unchecked`]; see the
 /// module documentation.
@@ -90,7 +98,7 @@ impl GroundedSolver {
     }
 
     /// Solves `(L x)_i = 0` off `constrained`, `x[constrained[k]] = values[k]`, for the `l` this
-    /// solver was made from, with one step of iterative refinement. The factor's condition
+    /// solver was made from (with a step of iterative refinement above [`REFINE_ABOVE`]). The factor's condition
     /// check runs beside the first solve. Errors: lengths or indices wrong, a repeated
     /// constraint, no constraint, a numerically singular grounded Laplacian or capacitance
     /// system ([`SolverError::NotPositiveDefinite`]).
@@ -136,99 +144,92 @@ impl GroundedSolver {
             s.push(self.ground);
         }
         let m = s.len();
-        // G = L_g⁻¹ E_S (column-major n × m), beside the condition check.
-        let mut g = vec![0.0f64; n * m];
-        for (k, &v) in s.iter().enumerate() {
-            g[k * n + v] = 1.0;
-        }
-        let (checked, solved) = rayon::join(
-            || self.factor.check_condition(),
-            || self.factor.solve_many_in_place(&mut g, m),
-        );
-        checked?;
-        solved?;
-        // The capacitance matrix: rows are the conditions, columns the unknowns μ_s.
-        let mut cap = vec![0.0f64; m * m];
-        for (r, &c) in s.iter().enumerate().take(constrained.len()) {
-            for k in 0..m {
-                cap[r * m + k] = g[k * n + c];
+        // The capacitance matrix from (L_g⁻¹)_{S,S} (rows are the conditions, columns the
+        // unknowns μ_s), and x = L_g⁻¹ E_S μ (b = 0, so L_g⁻¹ b̃ = 0) — one solve — beside
+        // the condition check.
+        let first = || -> Result<(Vec<f64>, DenseLu), SolverError> {
+            let block = self.factor.inverse_block(&s)?;
+            let mut cap = block;
+            if ground_free {
+                let r = m - 1;
+                for k in 0..m {
+                    cap[r * m + k] *= -self.weight;
+                }
+                cap[r * m + (m - 1)] += 1.0;
             }
-        }
-        if ground_free {
-            let r = m - 1;
-            for k in 0..m {
-                cap[r * m + k] = -self.weight * g[k * n + self.ground];
+            let lu = DenseLu::new(cap, m).ok_or(SolverError::NotPositiveDefinite)?;
+            let mut rhs: Vec<f64> = values.to_vec();
+            if ground_free {
+                rhs.push(0.0);
             }
-            cap[r * m + (m - 1)] += 1.0;
-        }
-        let lu = DenseLu::new(cap, m).ok_or(SolverError::NotPositiveDefinite)?;
-        // First solve: b = 0, so L_g⁻¹ b̃ = 0.
-        let mut rhs: Vec<f64> = values.to_vec();
-        if ground_free {
-            rhs.push(0.0);
-        }
-        let mu = lu.solve(&rhs);
-        let mut x = combine(&g, n, &mu);
-        // Refinement: the correction d with d_C = 0 and (L d)_i = r_i = -(L x)_i off C.
-        let mut r = l.mul_vec(&x)?;
-        for v in &mut r {
-            *v = -*v;
-        }
-        let b_g = r[self.ground];
-        for &v in &s {
-            r[v] = 0.0;
-        }
-        let y = {
-            let mut y = r;
-            self.factor.solve_in_place(&mut y)?;
-            y
+            let mu = lu.solve(&rhs);
+            let mut x = vec![0.0f64; n];
+            for (&v, &u) in s.iter().zip(&mu) {
+                x[v] = u;
+            }
+            self.factor.solve_in_place(&mut x)?;
+            Ok((x, lu))
         };
-        let mut rhs: Vec<f64> = constrained.iter().map(|&c| -y[c]).collect();
-        if ground_free {
-            rhs.push(b_g + self.weight * y[self.ground]);
-        }
-        let mu = lu.solve(&rhs);
-        let d = combine(&g, n, &mu);
-        for ((xi, yi), di) in x.iter_mut().zip(&y).zip(&d) {
-            *xi += yi + di;
-        }
+        let (checked, first) = rayon::join(|| self.factor.check_condition(), first);
+        checked?;
+        let (mut x, lu) = first?;
         for (&c, &v) in constrained.iter().zip(values) {
             x[c] = v;
         }
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(SolverError::NonFinite { row: i, col: 0 });
+        // The largest free-row residual |L x| relative to ‖L‖∞ ‖x‖∞, and L x.
+        let residual = |x: &[f64]| -> Result<(f64, Vec<f64>), SolverError> {
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                return Err(SolverError::NonFinite { row: i, col: 0 });
+            }
+            let r = l.mul_vec(x)?;
+            let scale = l.norm_inf() * x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = r
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| !seen[i])
+                .fold(0.0f64, |m, (_, v)| m.max(v.abs()));
+            Ok((worst / scale.max(f64::MIN_POSITIVE), r))
+        };
+        let (mut worst, r) = residual(&x)?;
+        if !(worst <= REFINE_ABOVE) {
+            // Refinement: the correction d with d_C = 0 and (L d)_i = -(L x)_i off C:
+            // y = L_g⁻¹ r̃ (r̃ = -L x zeroed on S), then d = y + L_g⁻¹ E_S μ' with μ' such
+            // that d_C = 0 (and the ground row holds).
+            let mut y: Vec<f64> = r.iter().map(|v| -v).collect();
+            let b_g = y[self.ground];
+            for &v in &s {
+                y[v] = 0.0;
+            }
+            self.factor.solve_in_place(&mut y)?;
+            let mut rhs: Vec<f64> = constrained.iter().map(|&c| -y[c]).collect();
+            if ground_free {
+                rhs.push(b_g + self.weight * y[self.ground]);
+            }
+            let mu = lu.solve(&rhs);
+            let mut d = vec![0.0f64; n];
+            for (&v, &u) in s.iter().zip(&mu) {
+                d[v] = u;
+            }
+            self.factor.solve_in_place(&mut d)?;
+            for ((xi, yi), di) in x.iter_mut().zip(&y).zip(&d) {
+                *xi += yi + di;
+            }
+            for (&c, &v) in constrained.iter().zip(values) {
+                x[c] = v;
+            }
+            worst = residual(&x)?.0;
         }
         // A badly conditioned capacitance system (constraints nearly dependent) leaves a
         // residual that one refinement step does not remove: say so (the caller then
         // eliminates the constraints instead).
-        let r = l.mul_vec(&x)?;
-        let scale = l.norm_inf() * x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let worst = r
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| !seen[i])
-            .fold(0.0f64, |m, (_, v)| m.max(v.abs()));
-        if !(worst <= RESIDUAL_TOLERANCE * scale) {
+        if !(worst <= RESIDUAL_TOLERANCE) {
             return Err(SolverError::SolveNotConverged {
                 iterations: 1,
-                residual: worst / scale.max(f64::MIN_POSITIVE),
+                residual: worst,
             });
         }
         Ok(x)
     }
-}
-
-/// `Σ_k mu[k] · column k of g` (column-major, `n` rows).
-fn combine(g: &[f64], n: usize, mu: &[f64]) -> Vec<f64> {
-    let mut x = vec![0.0; n];
-    for (k, &m) in mu.iter().enumerate() {
-        if m != 0.0 {
-            for (xi, gi) in x.iter_mut().zip(&g[k * n..(k + 1) * n]) {
-                *xi += m * gi;
-            }
-        }
-    }
-    x
 }
 
 /// LU factorization with partial pivoting of a small dense row-major matrix.

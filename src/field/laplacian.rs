@@ -101,12 +101,58 @@ pub fn laplacian(mesh: &TriMesh, kind: LaplacianKind) -> Result<SymmetricMatrix,
 /// The sparsity pattern of [`laplacian`] (every kind has it: one entry per edge and vertex),
 /// with unit weights: from the connectivity alone, so that its fill-reducing ordering and
 /// symbolic factorization need not wait for the weights.
+///
+/// Built straight from the half-edges (each ordered vertex pair is one half-edge, a boundary
+/// edge one half-edge whose twin is missing), the same matrix as
+/// [`SymmetricMatrix::from_laplacian_edges`] with unit weights on the mesh's edges.
 pub fn laplacian_pattern(mesh: &TriMesh) -> Result<SymmetricMatrix, SolverError> {
-    let edges: Vec<(usize, usize, f64)> = mesh
-        .edges()
-        .map(|h| (mesh.from(h).idx(), mesh.to(h).idx(), 1.0))
-        .collect();
-    SymmetricMatrix::from_laplacian_edges(mesh.vertex_count(), &edges)
+    let n = mesh.vertex_count();
+    // Column `a` holds `a` and every `b` with a half-edge a→b or, on the boundary, b→a.
+    let mut col_ptr = vec![0usize; n + 1];
+    for (f, face) in mesh.faces.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (face[k].idx(), face[(k + 1) % 3].idx());
+            col_ptr[a + 1] += 1;
+            if !mesh.twin[3 * f + k].is_valid() {
+                col_ptr[b + 1] += 1;
+            }
+        }
+    }
+    for j in 0..n {
+        col_ptr[j + 1] += col_ptr[j] + 1;
+    }
+    let total = col_ptr[n];
+    let mut row_idx = vec![0usize; total];
+    let mut next: Vec<usize> = col_ptr[..n].iter().map(|&p| p + 1).collect();
+    for j in 0..n {
+        row_idx[col_ptr[j]] = j;
+    }
+    for (f, face) in mesh.faces.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (face[k].idx(), face[(k + 1) % 3].idx());
+            row_idx[next[a]] = b;
+            next[a] += 1;
+            if !mesh.twin[3 * f + k].is_valid() {
+                row_idx[next[b]] = a;
+                next[b] += 1;
+            }
+        }
+    }
+    let mut values = vec![-1.0f64; total];
+    for j in 0..n {
+        let (s, e) = (col_ptr[j], col_ptr[j + 1]);
+        let col = &mut row_idx[s..e];
+        col.sort_unstable();
+        if col.windows(2).any(|w| w[0] == w[1]) {
+            return Err(SolverError::Internal(format!(
+                "two half-edges join vertices {j} and {}",
+                col.windows(2).find(|w| w[0] == w[1]).map_or(j, |w| w[0])
+            )));
+        }
+        let d = col.partition_point(|&i| i < j);
+        values[s + d] = (e - s - 1) as f64;
+    }
+    SymmetricMatrix::from_sorted_columns(n, col_ptr, row_idx, values)
 }
 
 /// Lumped (barycentric) mass: one third of the area of the faces around each vertex.
@@ -136,4 +182,48 @@ pub fn negative_cotangent_edges(mesh: &TriMesh) -> usize {
         .iter()
         .filter(|e| e.2 < 0.0)
         .count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The half-edge pattern is the unit-weight Laplacian of the mesh's edges, on a closed
+    /// mesh and on a disk (boundary edges have one half-edge).
+    #[test]
+    fn pattern_from_halfedges_is_the_unit_edge_laplacian() {
+        let soup = crate::mesh::shapes::icosphere(2);
+        let (closed, _) = TriMesh::from_soup(&soup).expect("icosphere");
+        // A disk: the faces around vertex 0 and their neighbours' faces.
+        let cap: Vec<[u32; 3]> = closed
+            .face_ids()
+            .map(|f| closed.face_vertices(f).map(|v| v.0))
+            .filter(|t| t.iter().all(|&v| closed.positions()[v as usize][2] > 0.5))
+            .collect();
+        let mut new_id = vec![u32::MAX; closed.vertex_count()];
+        let mut positions = Vec::new();
+        let tris: Vec<[u32; 3]> = cap
+            .iter()
+            .map(|t| {
+                t.map(|v| {
+                    if new_id[v as usize] == u32::MAX {
+                        new_id[v as usize] = positions.len() as u32;
+                        positions.push(closed.positions()[v as usize]);
+                    }
+                    new_id[v as usize]
+                })
+            })
+            .collect();
+        let disk = TriMesh::from_region(positions, tris).expect("disk");
+        assert!(!disk.is_closed());
+        for m in [&closed, &disk] {
+            let edges: Vec<(usize, usize, f64)> = m
+                .edges()
+                .map(|h| (m.from(h).idx(), m.to(h).idx(), 1.0))
+                .collect();
+            let expected =
+                SymmetricMatrix::from_laplacian_edges(m.vertex_count(), &edges).expect("edges");
+            assert_eq!(laplacian_pattern(m).expect("pattern"), expected);
+        }
+    }
 }

@@ -11,7 +11,8 @@
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky,
+    supernodal,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -399,6 +400,48 @@ impl SymmetricMatrix {
         col_ptr[n] = out;
         row_idx.truncate(out);
         values.truncate(out);
+        Ok(SymmetricMatrix {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        })
+    }
+
+    /// The matrix of compressed columns `col_ptr`, `row_idx`, `values` (full storage: both
+    /// triangles, rows strictly ascending within each column). Errors: inconsistent lengths or
+    /// column pointers, an index out of range, unsorted or repeated rows, a non-finite value
+    /// (symmetry is the caller's: it is not checked).
+    pub(crate) fn from_sorted_columns(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        values: Vec<f64>,
+    ) -> Result<Self, SolverError> {
+        check_len(n + 1, col_ptr.len())?;
+        check_len(row_idx.len(), values.len())?;
+        check_len(col_ptr[n], row_idx.len())?;
+        if col_ptr[0] != 0 || col_ptr.windows(2).any(|w| w[0] > w[1]) {
+            return Err(SolverError::Internal("column pointers decrease".into()));
+        }
+        for j in 0..n {
+            let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+            if let Some(&i) = col.iter().find(|&&i| i >= n) {
+                return Err(SolverError::IndexOutOfRange { index: i, n });
+            }
+            if col.windows(2).any(|w| w[0] >= w[1]) {
+                return Err(SolverError::Internal(format!("column {j} is not sorted")));
+            }
+            if let Some(k) = values[col_ptr[j]..col_ptr[j + 1]]
+                .iter()
+                .position(|v| !v.is_finite())
+            {
+                return Err(SolverError::NonFinite {
+                    row: col[k],
+                    col: j,
+                });
+            }
+        }
         Ok(SymmetricMatrix {
             n,
             col_ptr,
@@ -1058,6 +1101,129 @@ impl Cholesky {
         Ok(x)
     }
 
+    /// The entries `(A⁻¹)_{ij}` for `i`, `j` in `idx`, row-major `m × m` (`m = idx.len()`).
+    /// With `A = Pᵀ L Lᵀ P`, `(A⁻¹)_{ij} = y_iᵀ y_j` for the forward solves
+    /// `y_i = L⁻¹ P e_i` — and `L⁻¹ P e_i` is zero off the path from `e_i`'s position to the
+    /// root of the elimination tree, so each costs the few (super)nodes on that path, not a
+    /// solve. A mixed-precision factor solves for the unit columns instead. Errors: an index
+    /// out of range.
+    pub fn inverse_block(&self, idx: &[usize]) -> Result<Vec<f64>, SolverError> {
+        let (n, m) = (self.n, idx.len());
+        if let Some(&i) = idx.iter().find(|&&i| i >= n) {
+            return Err(SolverError::IndexOutOfRange { index: i, n });
+        }
+        let Some(symbolic) = self.symbolic.as_deref().map(|s| &s.cholesky) else {
+            return Ok(vec![0.0; m * m]);
+        };
+        let values = match &self.factor {
+            Factor::Double(values) => values,
+            Factor::Mixed { .. } => {
+                let mut g = vec![0.0f64; n * m];
+                for (k, &i) in idx.iter().enumerate() {
+                    g[k * n + i] = 1.0;
+                }
+                self.solve_many_in_place(&mut g, m)?;
+                let mut out = vec![0.0f64; m * m];
+                for (a, &i) in idx.iter().enumerate() {
+                    for b in 0..m {
+                        out[a * m + b] = g[b * n + i];
+                    }
+                }
+                return Ok(out);
+            }
+        };
+        let position = |i: usize| symbolic.perm().map_or(i, |p| p.arrays().1[i]);
+        // Each forward solve in a dense scratch vector, kept as its non-zeros in ascending
+        // position (the path visits positions in ascending order).
+        let mut x = vec![0.0f64; n];
+        let mut ys: Vec<Vec<(usize, f64)>> = Vec::with_capacity(m);
+        for &i in idx {
+            let k = position(i);
+            x[k] = 1.0;
+            let mut y: Vec<(usize, f64)> = Vec::new();
+            match symbolic.raw() {
+                SymbolicCholeskyRaw::Supernodal(sym) => {
+                    let llt = supernodal::SupernodalLltRef::<'_, usize, f64>::new(sym, values);
+                    let begin = sym.supernode_begin();
+                    // The supernode holding position `k`.
+                    let mut s = begin.partition_point(|&b| b <= k).saturating_sub(1);
+                    loop {
+                        let sn = llt.supernode(s);
+                        let (start, l) = (sn.start(), sn.val());
+                        let size = l.ncols();
+                        let pattern = sn.pattern();
+                        for j in 0..size {
+                            let xj = x[start + j] / l[(j, j)];
+                            x[start + j] = xj;
+                            if xj != 0.0 {
+                                for r in j + 1..size {
+                                    x[start + r] -= l[(r, j)] * xj;
+                                }
+                                for (r, &row) in pattern.iter().enumerate() {
+                                    x[row] -= l[(size + r, j)] * xj;
+                                }
+                            }
+                        }
+                        for j in start..start + size {
+                            y.push((j, x[j]));
+                            x[j] = 0.0;
+                        }
+                        let Some(&up) = pattern.iter().min() else {
+                            break;
+                        };
+                        s = begin.partition_point(|&b| b <= up).saturating_sub(1);
+                    }
+                }
+                SymbolicCholeskyRaw::Simplicial(sym) => {
+                    let (col_ptr, row_idx) = (sym.col_ptr(), sym.row_idx());
+                    let mut j = k;
+                    loop {
+                        let (lo, hi) = (col_ptr[j], col_ptr[j + 1]);
+                        // The diagonal entry leads its column.
+                        let xj = x[j] / values[lo];
+                        x[j] = 0.0;
+                        y.push((j, xj));
+                        let mut up = usize::MAX;
+                        for p in lo + 1..hi {
+                            x[row_idx[p]] -= values[p] * xj;
+                            up = up.min(row_idx[p]);
+                        }
+                        if up == usize::MAX {
+                            break;
+                        }
+                        j = up;
+                    }
+                }
+            }
+            ys.push(y);
+        }
+        // Sparse dot products of the paths (both ascending).
+        let dot = |a: &[(usize, f64)], b: &[(usize, f64)]| {
+            let (mut p, mut q, mut sum) = (0, 0, 0.0f64);
+            while p < a.len() && q < b.len() {
+                match a[p].0.cmp(&b[q].0) {
+                    std::cmp::Ordering::Less => p += 1,
+                    std::cmp::Ordering::Greater => q += 1,
+                    std::cmp::Ordering::Equal => {
+                        sum += a[p].1 * b[q].1;
+                        p += 1;
+                        q += 1;
+                    }
+                }
+            }
+            sum
+        };
+        let mut out = vec![0.0f64; m * m];
+        for a in 0..m {
+            for b in a..m {
+                let v = dot(&ys[a], &ys[b]);
+                out[a * m + b] = v;
+                out[b * m + a] = v;
+            }
+        }
+        Ok(out)
+    }
+
     /// Solves for `ncols` right-hand sides stored column-major in `rhs`
     /// (length `n * ncols`), in place, in one blocked pass.
     pub fn solve_many_in_place(&self, rhs: &mut [f64], ncols: usize) -> Result<(), SolverError> {
@@ -1520,6 +1686,58 @@ mod tests {
             }
         }
         e
+    }
+
+    /// The block of the inverse from forward solves along elimination-tree paths is the
+    /// one unit-column solves give, for a simplicial factor (a path) and a supernodal one (a
+    /// 3D grid, whose fill makes faer choose supernodes), with and without a shift.
+    #[test]
+    fn inverse_block_matches_unit_solves() {
+        let mut grid3 = Vec::new();
+        let k = 14;
+        for z in 0..k {
+            for y in 0..k {
+                for x in 0..k {
+                    let i = (z * k + y) * k + x;
+                    for (d, ok) in [(1, x + 1 < k), (k, y + 1 < k), (k * k, z + 1 < k)] {
+                        if ok {
+                            grid3.push((i, i + d, 1.0 + 0.1 * ((i % 7) as f64)));
+                        }
+                    }
+                }
+            }
+        }
+        let cube = SymmetricMatrix::from_laplacian_edges(k * k * k, &grid3)
+            .expect("grid")
+            .add_diagonal(&vec![1e-3; k * k * k])
+            .expect("shift");
+        let line = path(300).add_diagonal(&vec![0.5; 300]).expect("shift");
+        let mut kinds = Vec::new();
+        for a in [line, cube] {
+            let n = a.n();
+            let chol = Cholesky::factor(&a).expect("factor");
+            kinds.push(matches!(
+                chol.symbolic.as_deref().map(|s| s.cholesky.raw()),
+                Some(SymbolicCholeskyRaw::Supernodal(_))
+            ));
+            let idx = [0, n / 3, n - 1, 7, n / 2];
+            let block = chol.inverse_block(&idx).expect("block");
+            let m = idx.len();
+            for (b, &j) in idx.iter().enumerate() {
+                let mut e = vec![0.0; n];
+                e[j] = 1.0;
+                let col = chol.solve(&e).expect("solve");
+                for (r, &i) in idx.iter().enumerate() {
+                    let (got, want) = (block[r * m + b], col[i]);
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+                        "n {n}: ({i}, {j}) {got} vs {want}"
+                    );
+                }
+            }
+            assert!(chol.inverse_block(&[n]).is_err());
+        }
+        assert_eq!(kinds, [false, true], "a simplicial and a supernodal factor");
     }
 
     fn path(n: usize) -> SymmetricMatrix {
