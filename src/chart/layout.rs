@@ -40,7 +40,9 @@ use crate::mesh::trimesh::{norm, sub};
 use crate::mesh::{FaceId, TriMesh, VertexId};
 use crate::pipeline::Topology;
 use crate::topology::CriticalKind;
-use crate::trace::contour::{Contour, ContourError, ContourOptions, contour_specs, embed_contours};
+use crate::trace::contour::{
+    Contour, ContourError, ContourOptions, contour_specs, embed_contours_avoiding,
+};
 use crate::trace::embed::EmbedOptions;
 use crate::trace::flow::{
     Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_flow,
@@ -763,7 +765,9 @@ fn build_unfolded(
     m.set_attribute(F, topo.function.values.clone())
         .ok_or_else(|| fail("function length"))?;
     let specs = contour_specs(mesh, &topo.function, &topo.reeb, &opts.contours)?;
-    let contours = embed_contours(&mut m, F, &specs, &opts.contours)?;
+    // The attribute is the simple function itself: its critical points are the topology's.
+    let critical: HashSet<u32> = topo.critical_points.iter().map(|c| c.vertex.0).collect();
+    let contours = embed_contours_avoiding(&mut m, F, &specs, &opts.contours, &critical)?;
     let mut curves = Curves::new(&m);
     let contour_curve: Vec<u32> = contours
         .iter()

@@ -33,12 +33,20 @@ impl SimpleFunction {
     /// Makes `values` simple (see the module documentation). Non-finite values must have
     /// been rejected before.
     pub fn new(values: &[f64]) -> Self {
-        let mut order: Vec<u32> = (0..values.len() as u32).collect();
-        order.sort_unstable_by(|&a, &b| {
-            values[a as usize]
-                .total_cmp(&values[b as usize])
-                .then(a.cmp(&b))
-        });
+        // Ascending by `f64::total_cmp`, then by index: the key of `total_cmp`'s order (the
+        // bits, with every bit of negatives and the sign bit of positives flipped) beside the
+        // index, sorted as plain pairs (no indirect loads while sorting).
+        let key = |x: f64| {
+            let b = x.to_bits();
+            if b >> 63 == 1 { !b } else { b | (1 << 63) }
+        };
+        let mut pairs: Vec<(u64, u32)> = values
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| (key(x), i as u32))
+            .collect();
+        pairs.sort_unstable();
+        let order: Vec<u32> = pairs.into_iter().map(|p| p.1).collect();
         Self::from_order(values, order)
     }
 
@@ -92,6 +100,35 @@ impl SimpleFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sorted keys give `f64::total_cmp`'s order, ties by index: signed zeros, both
+    /// infinities, subnormals and repeats included.
+    #[test]
+    fn key_sort_is_the_total_order_by_index() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE / 4.0,
+            -f64::MIN_POSITIVE / 4.0,
+            1.0,
+            -1.0,
+            3.5e300,
+            -3.5e-300,
+        ];
+        values.extend((0..200).map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.25));
+        let mut expected: Vec<u32> = (0..values.len() as u32).collect();
+        expected.sort_by(|&a, &b| {
+            values[a as usize]
+                .total_cmp(&values[b as usize])
+                .then(a.cmp(&b))
+        });
+        let f = SimpleFunction::new(&values);
+        assert_eq!(f.order, expected.into_iter().map(VertexId).collect::<Vec<_>>());
+    }
 
     #[test]
     fn ties_break_by_index_and_values_become_distinct() {

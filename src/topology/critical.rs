@@ -71,6 +71,21 @@ pub fn classify(mesh: &TriMesh, f: &SimpleFunction, v: VertexId) -> (CriticalKin
     }
 }
 
+/// [`classify`] from the link of an interior vertex: whether each neighbour, in order around
+/// it, lies above it.
+pub fn classify_link(up: &[bool]) -> (CriticalKind, u32) {
+    let Some((&first, &last)) = up.first().zip(up.last()) else {
+        return (CriticalKind::Maximum, 0);
+    };
+    let changes = up.windows(2).filter(|w| w[0] != w[1]).count() as u32 + u32::from(first != last);
+    match changes {
+        0 if first => (CriticalKind::Minimum, 0),
+        0 => (CriticalKind::Maximum, 0),
+        2 => (CriticalKind::Regular, 0),
+        c => (CriticalKind::Saddle, (c - 2) / 2),
+    }
+}
+
 /// All critical points, in ascending order of the function.
 pub fn critical_points(mesh: &TriMesh, f: &SimpleFunction) -> Vec<CriticalPoint> {
     use rayon::prelude::*;
@@ -100,4 +115,33 @@ pub fn count(points: &[CriticalPoint]) -> (usize, usize, usize) {
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The link rule gives what the mesh walk does, at every vertex of a bumpy sphere (all
+    /// kinds, saddles of several multiplicities).
+    #[test]
+    fn link_flags_classify_like_the_mesh_walk() {
+        let soup = crate::mesh::shapes::icosphere(3);
+        let (m, _) = TriMesh::from_soup(&soup).expect("icosphere");
+        let values: Vec<f64> = m
+            .positions()
+            .iter()
+            .map(|p| (5.0 * p[0]).sin() * (4.0 * p[1]).cos() + (7.0 * p[2]).sin())
+            .collect();
+        let f = SimpleFunction::new(&values);
+        let mut kinds = std::collections::BTreeSet::new();
+        for v in (0..m.vertex_count()).map(|i| VertexId(i as u32)) {
+            let r = f.rank[v.idx()];
+            let up: Vec<bool> = m.neighbors(v).map(|u| f.rank[u.idx()] > r).collect();
+            let k = classify(&m, &f, v);
+            assert_eq!(classify_link(&up), k, "vertex {v}");
+            kinds.insert(format!("{:?}{}", k.0, k.1));
+        }
+        assert!(kinds.len() >= 4, "{kinds:?}");
+        assert_eq!(classify_link(&[]), (CriticalKind::Maximum, 0));
+    }
 }

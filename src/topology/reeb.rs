@@ -16,7 +16,7 @@ use serde::Serialize;
 use crate::field::SimpleFunction;
 use crate::mesh::{HalfedgeId, TriMesh, VertexId};
 
-use super::critical::{CriticalKind, classify};
+use super::critical::{CriticalKind, classify_link};
 
 /// A node of the Reeb graph: a critical vertex.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -119,6 +119,7 @@ impl ReebGraph {
         let mut place = vec![ReebPlace::Node(UNSET); n];
         let rank = &f.rank;
         let mut ring: Vec<HalfedgeId> = Vec::with_capacity(16);
+        let mut up: Vec<bool> = Vec::with_capacity(16);
         let mut lower_labels: Vec<u32> = Vec::with_capacity(8);
 
         let set = |label: &mut Vec<u32>, h: HalfedgeId, a: u32| {
@@ -134,10 +135,14 @@ impl ReebGraph {
                 return Err(ReebError::Boundary(v));
             }
             let rv = rank[v.idx()];
+            // The ring and which of its edges go up, read once (classify reads them too).
             ring.clear();
-            ring.extend(mesh.outgoing(v));
-            let is_up = |h: HalfedgeId| rank[mesh.to(h).idx()] > rv;
-            let (kind, m) = classify(mesh, f, v);
+            up.clear();
+            for h in mesh.outgoing(v) {
+                ring.push(h);
+                up.push(rank[mesh.to(h).idx()] > rv);
+            }
+            let (kind, m) = classify_link(&up);
             match kind {
                 CriticalKind::Minimum => {
                     let node = nodes.len() as u32;
@@ -156,16 +161,17 @@ impl ReebGraph {
                 CriticalKind::Regular => {
                     let a = ring
                         .iter()
-                        .find(|&&h| !is_up(h))
-                        .map(|&h| label[h.idx()])
+                        .zip(&up)
+                        .find(|&(_, &u)| !u)
+                        .map(|(&h, _)| label[h.idx()])
                         .unwrap_or(UNSET);
                     if a == UNSET {
                         return Err(ReebError::Inconsistent(v));
                     }
                     place[v.idx()] = ReebPlace::Arc(a);
                     arcs[a as usize].vertex_count += 1;
-                    for &h in &ring {
-                        if is_up(h) {
+                    for (&h, &u) in ring.iter().zip(&up) {
+                        if u {
                             set(&mut label, h, a);
                         }
                     }
@@ -186,8 +192,8 @@ impl ReebGraph {
                     place[v.idx()] = ReebPlace::Node(node);
                     // Arcs arriving from below: one label per lower wedge, deduplicated.
                     lower_labels.clear();
-                    for &h in &ring {
-                        if !is_up(h) {
+                    for (&h, &u) in ring.iter().zip(&up) {
+                        if !u {
                             let a = label[h.idx()];
                             if a == UNSET {
                                 return Err(ReebError::Inconsistent(v));
@@ -204,14 +210,14 @@ impl ReebGraph {
                         arcs[a as usize].upper = node;
                     }
                     // Arcs leaving upwards: one per contour component through the upper edges.
-                    for &h in &ring {
-                        if is_up(h) {
+                    for (&h, &u) in ring.iter().zip(&up) {
+                        if u {
                             set(&mut label, h, UNSET);
                         }
                     }
                     let first_new = arcs.len() as u32;
-                    for &h in &ring {
-                        if is_up(h) && label[h.idx()] == UNSET {
+                    for (&h, &u) in ring.iter().zip(&up) {
+                        if u && label[h.idx()] == UNSET {
                             let a = arcs.len() as u32;
                             arcs.push(ReebArc {
                                 lower: node,

@@ -430,24 +430,37 @@ impl Chains {
 }
 
 /// Embeds the contours one after the other. `f_attr` names the per-vertex function
-/// attribute; `simple` is the simple function of the unrefined mesh (for criticality).
+/// attribute; contours keep off the critical points of its simple function (made here; see
+/// [`embed_contours_avoiding`] when they are known).
 pub fn embed_contours(
     mesh: &mut TriMesh,
     f_attr: &str,
     specs: &[ContourSpec],
     opts: &ContourOptions,
 ) -> Result<Vec<Contour>, ContourError> {
-    let n0 = mesh.vertex_count();
     let f0 = mesh
         .attribute(f_attr)
-        .ok_or_else(|| ContourError::NoAttribute(f_attr.into()))?
-        .to_vec();
-    let simple = SimpleFunction::new(&f0);
+        .ok_or_else(|| ContourError::NoAttribute(f_attr.into()))?;
+    let simple = SimpleFunction::new(f0);
     let critical: HashSet<u32> = mesh
         .vertices()
         .filter(|&v| classify(mesh, &simple, v).0 != CriticalKind::Regular)
         .map(|v| v.0)
         .collect();
+    embed_contours_avoiding(mesh, f_attr, specs, opts, &critical)
+}
+
+/// [`embed_contours`] with the critical points of the attribute's simple function given
+/// (`critical`: their vertex ids), e.g. when the attribute is a [`SimpleFunction`]'s values
+/// and its critical points were found with it.
+pub fn embed_contours_avoiding(
+    mesh: &mut TriMesh,
+    f_attr: &str,
+    specs: &[ContourSpec],
+    opts: &ContourOptions,
+    critical: &HashSet<u32>,
+) -> Result<Vec<Contour>, ContourError> {
+    let n0 = mesh.vertex_count();
     let mut levels: Vec<f64> = specs.iter().map(|s| s.level).collect();
     levels.sort_by(f64::total_cmp);
     let mut on_contour: HashSet<u32> = HashSet::new();
