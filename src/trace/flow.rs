@@ -721,7 +721,7 @@ pub fn trace_flow(
             end: FlowEnd::Critical(v),
         });
     }
-    sort_candidates(&mut cands);
+    number_candidates(&mut cands);
     let mut stack = vec![Node {
         point: start,
         g: g0,
@@ -742,7 +742,7 @@ pub fn trace_flow(
                 steps: moves,
             });
         };
-        let Some(&c) = top.cands.get(top.next) else {
+        let Some(c) = select_next(&mut top.cands, top.next) else {
             // A dead end: everything reachable from here was tried.
             first_block.get_or_insert(top.point);
             search.mark_dead(&ctx, top.point, top.g, top.via, top.sig);
@@ -788,7 +788,7 @@ pub fn trace_flow(
                 end: FlowEnd::Critical(v),
             });
         }
-        sort_candidates(&mut cands);
+        number_candidates(&mut cands);
         stack.push(Node {
             point: c.target,
             g: c.g,
@@ -851,10 +851,12 @@ struct Cand {
     via: FaceId,
     /// Relative distance to a barrier vertex when below [`FlowOptions::offset`], else ∞.
     near: f64,
+    /// Position among its node's candidates as generated (ties of [`try_order`] keep it).
+    order: u32,
 }
 
 /// A point of the path being searched, with the face crossed to reach it and its candidate
-/// moves (steepest first). Moves never cross the face just crossed: whatever they could reach
+/// moves (tried in [`try_order`]). Moves never cross the face just crossed: whatever they could reach
 /// was reachable directly from the previous point (the face is convex and `f` linear on it),
 /// and going back and forth inside one face only makes slivers.
 struct Node {
@@ -878,18 +880,35 @@ fn signature(ids: &[u32]) -> u64 {
 
 /// The order in which moves are tried: first those keeping at least `offset` (relative) away
 /// from barrier vertices, steepest first; then the others, farthest from the barrier first.
-/// Hugging a barrier vertex ever closer (e.g. going around it) would make slivers.
-fn sort_candidates(c: &mut [Cand]) {
-    c.sort_by(|a, b| {
-        let (sa, sb) = (a.near.is_finite(), b.near.is_finite());
-        sa.cmp(&sb).then_with(|| {
+/// Hugging a barrier vertex ever closer (e.g. going around it) would make slivers. Ties go in
+/// the order the candidates were generated.
+fn try_order(a: &Cand, b: &Cand) -> std::cmp::Ordering {
+    let (sa, sb) = (a.near.is_finite(), b.near.is_finite());
+    sa.cmp(&sb)
+        .then_with(|| {
             if sa {
                 b.near.total_cmp(&a.near)
             } else {
                 b.score.total_cmp(&a.score)
             }
         })
-    });
+        .then(a.order.cmp(&b.order))
+}
+
+/// Numbers a node's candidates in the order they were generated (for [`try_order`]).
+fn number_candidates(c: &mut [Cand]) {
+    for (i, x) in c.iter_mut().enumerate() {
+        x.order = i as u32;
+    }
+}
+
+/// The next move to try from a node: the first of `c[next..]` in [`try_order`], moved to
+/// `next` (most searches take the first move of most nodes, so selecting beats sorting).
+fn select_next(c: &mut [Cand], next: usize) -> Option<Cand> {
+    let rest = c.get(next..)?;
+    let best = (0..rest.len()).min_by(|&i, &j| try_order(&rest[i], &rest[j]))?;
+    c.swap(next, next + best);
+    Some(c[next])
 }
 
 /// Points known to lead nowhere. From a point on an edge the possible moves are the points of
@@ -1191,6 +1210,7 @@ impl Ctx<'_> {
                 score: rise / d,
                 via: FaceId::INVALID,
                 near: f64::INFINITY,
+                order: 0,
             });
         }
     }
@@ -1285,6 +1305,7 @@ impl Ctx<'_> {
                     score: (g - g_cur) / d,
                     via: face,
                     near,
+                    order: 0,
                 });
             }
         };
