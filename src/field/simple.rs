@@ -127,7 +127,10 @@ mod tests {
                 .then(a.cmp(&b))
         });
         let f = SimpleFunction::new(&values);
-        assert_eq!(f.order, expected.into_iter().map(VertexId).collect::<Vec<_>>());
+        assert_eq!(
+            f.order,
+            expected.into_iter().map(VertexId).collect::<Vec<_>>()
+        );
     }
 
     #[test]
