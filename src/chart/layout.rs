@@ -2684,14 +2684,17 @@ fn extract_charts(
         )));
     }
     let regions = Regions::compute(&mesh, curves);
-    // Cut-degree of every vertex.
-    let mut degree: HashMap<u32, u32> = HashMap::new();
+    // Cut-degree of every vertex (a table by id).
+    let mut degree: Vec<u32> = vec![0; mesh.vertex_count()];
     for &(a, b) in curves.edges.keys() {
-        *degree.entry(a).or_default() += 1;
-        *degree.entry(b).or_default() += 1;
+        for v in [a, b] {
+            if let Some(d) = degree.get_mut(v as usize) {
+                *d += 1;
+            }
+        }
     }
     let is_node =
-        |v: VertexId| degree.get(&v.0).copied().unwrap_or(0) >= 3 || centers.contains(&v.0);
+        |v: VertexId| degree.get(v.idx()).copied().unwrap_or(0) >= 3 || centers.contains(&v.0);
     let mut charts = Vec::with_capacity(regions.len());
     for r in 0..regions.len() as u32 {
         let loops = regions

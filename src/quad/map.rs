@@ -505,8 +505,11 @@ pub fn map_chart(
     let mesh = &prep.mesh;
     let chart = rect.chart;
     // Local numbering: boundary vertices first (constrained), then interior ones.
-    let mut local: IdHashMap<u32, usize> = IdHashMap::default();
-    let mut global: Vec<VertexId> = Vec::new();
+    // (A disk of F triangles has about F / 2 vertices: room up front, no rehashing.)
+    let room = faces.len() / 2 + rect.boundary.len() + 2;
+    let mut local: IdHashMap<u32, usize> =
+        IdHashMap::with_capacity_and_hasher(room, Default::default());
+    let mut global: Vec<VertexId> = Vec::with_capacity(room);
     for &v in &rect.boundary {
         local.insert(v.0, global.len());
         global.push(v);
