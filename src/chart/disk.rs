@@ -18,7 +18,7 @@
 //! curve, and snaps only onto vertices inside its own [`Cone`] (disjoint cones around the
 //! chords' directions from the extremum), so the snapped polylines cannot cross either.
 
-use std::collections::{HashMap, HashSet};
+use crate::mesh::ids::{IdHashMap as HashMap, IdHashSet as HashSet};
 
 use crate::field::laplacian::{LaplacianKind, laplacian};
 use crate::field::solver::DirichletSolver;
@@ -147,7 +147,7 @@ type LocalMesh = (TriMesh, Vec<VertexId>, HashMap<u32, u32>);
 
 /// The region of `faces` as a mesh of its own.
 fn local_mesh(mesh: &TriMesh, faces: &[FaceId]) -> Result<LocalMesh, LayoutError> {
-    let mut to_local: HashMap<u32, u32> = HashMap::new();
+    let mut to_local: HashMap<u32, u32> = HashMap::default();
     let mut to_global: Vec<VertexId> = Vec::new();
     let mut tris = Vec::with_capacity(faces.len());
     for &f in faces {
@@ -290,7 +290,7 @@ impl DiskMap {
             to_global,
             to_local,
             uv,
-            blocked: HashSet::new(),
+            blocked: HashSet::default(),
             cone: None,
         })
     }
@@ -377,7 +377,7 @@ impl DiskMap {
             to_global,
             to_local,
             uv,
-            blocked: HashSet::new(),
+            blocked: HashSet::default(),
             cone: None,
         })
     }
@@ -406,7 +406,7 @@ impl DiskMap {
             to_global,
             to_local,
             uv,
-            blocked: HashSet::new(),
+            blocked: HashSet::default(),
             cone: None,
         })
     }
@@ -535,7 +535,10 @@ impl DiskMap {
 
     /// [`DiskMap::block`] for every vertex of the region in the set `curve_vertices` (global
     /// ids), going over the smaller of the region and the set.
-    pub fn block_curves<S: std::hash::BuildHasher>(&mut self, curve_vertices: &HashSet<u32, S>) {
+    pub fn block_curves<S: std::hash::BuildHasher>(
+        &mut self,
+        curve_vertices: &std::collections::HashSet<u32, S>,
+    ) {
         if curve_vertices.len() <= self.to_global.len() {
             self.block(curve_vertices.iter().map(|&v| VertexId(v)));
         } else {

@@ -35,6 +35,7 @@ use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::rc::Rc;
 
+use crate::mesh::ids::IdHashMap;
 use crate::mesh::surface_point::SurfacePoint;
 use crate::mesh::trimesh::{norm, sub};
 use crate::mesh::{FaceId, TriMesh, VertexId};
@@ -766,7 +767,8 @@ fn build_unfolded(
         .ok_or_else(|| fail("function length"))?;
     let specs = contour_specs(mesh, &topo.function, &topo.reeb, &opts.contours)?;
     // The attribute is the simple function itself: its critical points are the topology's.
-    let critical: HashSet<u32> = topo.critical_points.iter().map(|c| c.vertex.0).collect();
+    let critical: crate::mesh::ids::IdHashSet<u32> =
+        topo.critical_points.iter().map(|c| c.vertex.0).collect();
     let contours = embed_contours_avoiding(&mut m, F, &specs, &opts.contours, &critical)?;
     let mut curves = Curves::new(&m);
     let contour_curve: Vec<u32> = contours
@@ -2121,7 +2123,7 @@ fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]
 fn embed_cap_chord(
     b: &mut Builder,
     center: VertexId,
-    uv: &mut HashMap<u32, [f64; 2]>,
+    uv: &mut IdHashMap<u32, [f64; 2]>,
     a: VertexId,
     z: VertexId,
     cone: Option<super::disk::Cone>,
@@ -2183,7 +2185,7 @@ const CAP_CHORD_SNAP: f64 = 1e-3;
 
 /// The cap's Tutte map centred on the extremum: every vertex's position, the extremum's, and
 /// those of `targets`.
-type CapMap = (HashMap<u32, [f64; 2]>, [f64; 2], Vec<[f64; 2]>);
+type CapMap = (IdHashMap<u32, [f64; 2]>, [f64; 2], Vec<[f64; 2]>);
 
 fn centred_cap_map(
     b: &Builder,
@@ -2374,7 +2376,7 @@ fn split_cap_ring(
 #[derive(Clone)]
 struct RingCap {
     ring: Vec<VertexId>,
-    uv: HashMap<u32, [f64; 2]>,
+    uv: IdHashMap<u32, [f64; 2]>,
     apex: [f64; 2],
 }
 
@@ -2536,7 +2538,7 @@ fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
 fn insert_ring_point(
     mesh: &mut TriMesh,
     faces: &[FaceId],
-    uv: &mut HashMap<u32, [f64; 2]>,
+    uv: &mut IdHashMap<u32, [f64; 2]>,
     apex: [f64; 2],
     corner: [f64; 2],
     radius: f64,

@@ -770,8 +770,8 @@ impl TriMesh {
     pub fn from_region(positions: Vec<[f64; 3]>, tris: Vec<[u32; 3]>) -> Option<TriMesh> {
         let nv = positions.len();
         let nf = tris.len();
-        let mut directed: std::collections::HashMap<(u32, u32), u32> =
-            std::collections::HashMap::with_capacity(3 * nf);
+        let mut directed: super::ids::IdHashMap<(u32, u32), u32> =
+            super::ids::IdHashMap::with_capacity_and_hasher(3 * nf, Default::default());
         for (f, t) in tris.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);

@@ -300,7 +300,7 @@ impl<'a> Repair<'a> {
         }
         // Their neighbours too: a vertex on a side belongs to two charts.
         let mut near = poor.clone();
-        let mut side_charts: std::collections::HashMap<u32, Vec<u32>> = Default::default();
+        let mut side_charts: crate::mesh::ids::IdHashMap<u32, Vec<u32>> = Default::default();
         for (qi, q) in quads.quads.iter().enumerate() {
             for &v in q {
                 if quads.kind[v as usize] != VertexKind::Interior {

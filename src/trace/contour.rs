@@ -18,7 +18,7 @@
 //! cannot change the topology (the vertex is regular, on no other contour, and no other
 //! contour level lies between its value and `c`), so no sliver triangles are made.
 
-use std::collections::{HashMap, HashSet};
+use crate::mesh::ids::{IdHashMap as HashMap, IdHashSet as HashSet};
 
 use crate::field::SimpleFunction;
 use crate::mesh::trimesh::{lerp, norm, sub};
@@ -463,7 +463,7 @@ pub fn embed_contours_avoiding(
     let n0 = mesh.vertex_count();
     let mut levels: Vec<f64> = specs.iter().map(|s| s.level).collect();
     levels.sort_by(f64::total_cmp);
-    let mut on_contour: HashSet<u32> = HashSet::new();
+    let mut on_contour: HashSet<u32> = HashSet::default();
     let mut chains = Chains::default();
     let mut out = Vec::with_capacity(specs.len());
     for spec in specs {
@@ -556,7 +556,7 @@ pub fn embed_contours_avoiding(
         };
         let mut pts = plan(opts.snap);
         let simple_loop = |pts: &[P]| {
-            let mut seen = HashSet::new();
+            let mut seen = HashSet::default();
             pts.iter().all(|p| match p {
                 P::V(v) => seen.insert(v.0),
                 P::E(..) => true,
