@@ -21,6 +21,16 @@ pub struct Curves {
     /// Vertices on any chain.
     pub vertices: IdHashSet<u32>,
     synced: usize,
+    /// Names this state of the curves: a fresh number (unique in the process) after every
+    /// change, kept by clones, so equal states ⇔ the same chains ([`Curves::state`]).
+    state: u64,
+}
+
+/// Where [`Curves`] states are numbered from.
+static NEXT_STATE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+fn fresh_state() -> u64 {
+    NEXT_STATE.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// One curve.
@@ -50,8 +60,16 @@ impl Curves {
     pub fn new(mesh: &TriMesh) -> Self {
         Self {
             synced: mesh.edge_split_log().len(),
+            state: fresh_state(),
             ..Default::default()
         }
+    }
+
+    /// A number naming the curves' current state: two `Curves` (this one at two times, or
+    /// clones) with the same state have the same chains and edges; every change makes a new
+    /// one. For caches of what is derived from the curves.
+    pub fn state(&self) -> u64 {
+        self.state
     }
 
     /// Adds a chain (its consecutive vertices must be mesh edges); returns its index.
@@ -71,6 +89,7 @@ impl Curves {
             closed,
             kind,
         });
+        self.state = fresh_state();
         id
     }
 
@@ -96,6 +115,7 @@ impl Curves {
             if let Some(i) = m_pos {
                 ch.vertices.insert(i + 1, m);
             }
+            self.state = fresh_state();
         }
         self.synced = log.len();
     }
@@ -118,5 +138,43 @@ impl Curves {
             }
         }
         cut
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Clones keep the state; adding a chain or replaying a split of a cut edge makes a new
+    /// one; a split elsewhere does not.
+    #[test]
+    fn states_name_the_chains() {
+        let soup = crate::mesh::shapes::icosphere(1);
+        let (mut m, _) = TriMesh::from_soup(&soup).expect("icosphere");
+        let mut c = Curves::new(&m);
+        let s0 = c.state();
+        let h = m.halfedges().next().expect("an edge");
+        let (a, b) = (m.from(h), m.to(h));
+        c.add(vec![a, b], false, CurveKind::Flow);
+        let s1 = c.state();
+        assert_ne!(s0, s1);
+        let copy = c.clone();
+        assert_eq!(copy.state(), s1);
+        // A split of an edge no curve uses changes nothing.
+        let other = m
+            .halfedges()
+            .find(|&g| {
+                let (x, y) = (m.from(g), m.to(g));
+                ![x, y].contains(&a) && ![x, y].contains(&b)
+            })
+            .expect("a far edge");
+        m.split_edge(other, 0.5).expect("split");
+        c.sync(&m);
+        assert_eq!(c.state(), s1);
+        m.split_edge(h, 0.5).expect("split");
+        c.sync(&m);
+        assert_ne!(c.state(), s1);
+        assert_eq!(c.chains[0].vertices.len(), 3);
+        assert_eq!(copy.state(), s1);
     }
 }

@@ -49,7 +49,7 @@ use crate::trace::flow::{
     Direction, FlowEnd, FlowOptions, Stops, TraceError, steepest_neighbor, trace_flow,
 };
 
-use super::curves::{Chain, CurveKind, Curves};
+use super::curves::{CurveKind, Curves};
 use super::regions::Regions;
 use super::subdivide::{OddCaps, Subdivision};
 
@@ -196,11 +196,12 @@ struct Builder {
     barrier_cache: RefCell<Option<Rc<BarrierCache>>>,
 }
 
-/// [`Builder::barriers`] with no exceptions, for the curves `chains` (it depends on nothing
+/// [`Builder::barriers`] with no exceptions, for the curves in state `state` (it depends on nothing
 /// else that changes: saddles, the input vertex count and the gap are fixed).
 #[derive(Debug)]
 struct BarrierCache {
-    chains: Vec<Chain>,
+    /// [`Curves::state`] of the curves the options were made from.
+    state: u64,
     options: FlowOptions,
 }
 
@@ -253,7 +254,7 @@ impl Builder {
             .barrier_cache
             .borrow()
             .as_ref()
-            .filter(|c| c.chains == self.curves.chains)
+            .filter(|c| c.state == self.curves.state())
             .cloned();
         let base = match cached {
             Some(c) => c,
@@ -271,7 +272,7 @@ impl Builder {
                     .unwrap_or(0);
                 options.barrier_edges.reserve(longest);
                 let c = Rc::new(BarrierCache {
-                    chains: self.curves.chains.clone(),
+                    state: self.curves.state(),
                     options,
                 });
                 *self.barrier_cache.borrow_mut() = Some(Rc::clone(&c));

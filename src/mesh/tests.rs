@@ -372,3 +372,31 @@ fn from_region_builds_disks_and_refuses_pinches() {
     // An edge walked twice the same way.
     assert!(TriMesh::from_region(p5, vec![[0, 1, 2], [0, 1, 3]]).is_none());
 }
+
+/// The mean edge length read face by face is the mean over `edges()` in their order, bit for
+/// bit, on a closed mesh and on a disk.
+#[test]
+fn mean_edge_length_is_the_mean_over_edges() {
+    let soup = crate::mesh::shapes::icosphere(2);
+    let (m, _) = TriMesh::from_soup(&soup).expect("icosphere");
+    let disk_tris: Vec<[u32; 3]> = soup.triangles[..20].to_vec();
+    let mut used: Vec<u32> = disk_tris.iter().flatten().copied().collect();
+    used.sort_unstable();
+    used.dedup();
+    let pos: Vec<[f64; 3]> = used.iter().map(|&v| soup.positions[v as usize]).collect();
+    let tris: Vec<[u32; 3]> = disk_tris
+        .iter()
+        .map(|t| t.map(|v| used.binary_search(&v).expect("used") as u32))
+        .collect();
+    for mesh in [m, TriMesh::from_region(pos, tris).expect("a disk")] {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for h in mesh.edges() {
+            sum += mesh.edge_length(h);
+            n += 1;
+        }
+        assert_eq!(
+            mesh.mean_edge_length().to_bits(),
+            (sum / n as f64).to_bits()
+        );
+    }
+}

@@ -370,11 +370,19 @@ impl TriMesh {
 
     /// Mean edge length.
     pub fn mean_edge_length(&self) -> f64 {
+        // The edges in half-edge order (as `edges()` gives them), each face's corners read
+        // once.
         let mut sum = 0.0;
         let mut n = 0usize;
-        for h in self.edges() {
-            sum += self.edge_length(h);
-            n += 1;
+        for (f, face) in self.faces.iter().enumerate() {
+            let p = face.map(|v| self.positions[v.idx()]);
+            for k in 0..3 {
+                let t = self.twin[3 * f + k];
+                if !t.is_valid() || ((3 * f + k) as u32) < t.0 {
+                    sum += norm(sub(p[(k + 1) % 3], p[k]));
+                    n += 1;
+                }
+            }
         }
         if n == 0 { 0.0 } else { sum / n as f64 }
     }
