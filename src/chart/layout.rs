@@ -575,10 +575,9 @@ impl Builder {
     }
 }
 
-/// Regions of the coarse chartification and their roles.
+/// The coarse chartification: which contours bound each Reeb node's region (cap or saddle
+/// region).
 struct Coarse {
-    /// Node index → its region (cap or saddle region).
-    node_region: Vec<u32>,
     /// Contours bounding each node's region (contour indices).
     node_contours: Vec<Vec<usize>>,
 }
@@ -810,20 +809,7 @@ fn build_unfolded(
             node_contours[arc.upper as usize].push(ci);
         }
     }
-    let regions = Regions::compute(&b.mesh, &b.curves);
-    let node_region: Vec<u32> = reeb
-        .nodes
-        .iter()
-        .map(|n| {
-            let h = b.mesh.vertex_halfedge(n.vertex);
-            regions.of_face[b.mesh.face(h).idx()]
-        })
-        .collect();
-    let coarse = Coarse {
-        node_region,
-        node_contours,
-    };
-    let _ = &coarse.node_region;
+    let coarse = Coarse { node_contours };
 
     let cap_nodes: Vec<usize> = (0..reeb.nodes.len())
         .filter(|&i| reeb.nodes[i].kind != CriticalKind::Saddle)
