@@ -1564,7 +1564,7 @@ fn build_unfolded(
     // only the chords from the extrema (and caps split by spokes) are made per choice. When
     // that fails, every cap is split again in one go from the state before the caps, with
     // every ring radius tried against its chords ([`split_caps`]).
-    let (ringed, rings) = ring_caps(b, &plans);
+    let (ringed, rings) = ring_caps(b, &plans, &before_caps);
     let any_free = plans
         .iter()
         .zip(&rings)
@@ -1838,7 +1838,7 @@ fn split_caps(
     let mut used = vec![false; plans.len()];
     for (i, plan) in plans.iter().enumerate() {
         let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
-        match ring_with_radii(&mut b, plan, Some(odd)) {
+        match ring_with_radii(&mut b, plan, Some(odd), None) {
             Ok(_) if plan.corners.len() == 4 => {
                 flat_centers.insert(plan.center.0);
             }
@@ -1859,13 +1859,19 @@ fn split_caps(
 /// on one placement); with `centre`, each radius with its chords from the extremum to that
 /// half ([`split_cap_center`]). `Err` with the state before the cap (boxed; `b` is then left as
 /// the last attempt made it) when the corners leave a gap too wide for a ring, or no radius fits.
+/// `known`: a copy of `b` as given, if the caller has one (else it is copied here).
 fn ring_with_radii(
     b: &mut Builder,
     plan: &CapPlan,
     centre: Option<bool>,
+    known: Option<&Builder>,
 ) -> Result<RingCap, Box<Builder>> {
     let (center, c, corners) = (plan.center, plan.c, &plan.corners);
-    let snapshot = b.clone();
+    // The state on entry (`known`, when the caller holds a copy of it already).
+    let snapshot: std::borrow::Cow<'_, Builder> = match known {
+        Some(k) => std::borrow::Cow::Borrowed(k),
+        None => std::borrow::Cow::Owned(b.clone()),
+    };
     for (k, &rho) in RING_RADII.iter().enumerate() {
         // Every change a split makes adds faces or curves: an attempt that failed before
         // either left `b` as it was.
@@ -1889,10 +1895,10 @@ fn ring_with_radii(
         }
         let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
         if changed && k + 1 < RING_RADII.len() {
-            *b = snapshot.clone();
+            *b = snapshot.as_ref().clone();
         }
     }
-    Err(Box::new(snapshot))
+    Err(Box::new(snapshot.into_owned()))
 }
 
 /// Splits a cap by spokes to every other corner (from the second when `odd`); when those to
@@ -1944,11 +1950,17 @@ fn charts_after_caps(
 
 /// The rings of every cap ([`ring_with_radii`] without the chords from the extremum), which
 /// do not depend on the chord halves; `None` for a cap to be split by spokes (its corners
-/// leave a gap too wide for a ring, or no radius fitted one).
-fn ring_caps(mut b: Builder, plans: &[CapPlan]) -> (Builder, Vec<Option<RingCap>>) {
+/// leave a gap too wide for a ring, or no radius fitted one). `before`: a copy of `b` as given.
+fn ring_caps(
+    mut b: Builder,
+    plans: &[CapPlan],
+    before: &Builder,
+) -> (Builder, Vec<Option<RingCap>>) {
     let mut rings = Vec::with_capacity(plans.len());
-    for plan in plans {
-        rings.push(match ring_with_radii(&mut b, plan, None) {
+    for (i, plan) in plans.iter().enumerate() {
+        // Before the first cap, `b` is still `before`: no copy of it needed.
+        let known = (i == 0).then_some(before);
+        rings.push(match ring_with_radii(&mut b, plan, None, known) {
             Ok(ring) => Some(ring),
             Err(snapshot) => {
                 b = *snapshot;
