@@ -108,6 +108,18 @@ impl GroundedSolver {
         constrained: &[usize],
         values: &[f64],
     ) -> Result<Vec<f64>, SolverError> {
+        self.dirichlet_refining_above(l, constrained, values, REFINE_ABOVE)
+    }
+
+    /// [`GroundedSolver::dirichlet`] with a refinement step when the relative residual is above
+    /// `refine_above` (a negative value always refines).
+    fn dirichlet_refining_above(
+        &self,
+        l: &SymmetricMatrix,
+        constrained: &[usize],
+        values: &[f64],
+        refine_above: f64,
+    ) -> Result<Vec<f64>, SolverError> {
         let n = self.n;
         if l.n() != n {
             return Err(SolverError::DimensionMismatch {
@@ -191,7 +203,7 @@ impl GroundedSolver {
             Ok((worst / scale.max(f64::MIN_POSITIVE), r))
         };
         let (mut worst, r) = residual(&x)?;
-        if !(worst <= REFINE_ABOVE) {
+        if !(worst <= refine_above) {
             // Refinement: the correction d with d_C = 0 and (L d)_i = -(L x)_i off C:
             // y = L_g⁻¹ r̃ (r̃ = -L x zeroed on S), then d = y + L_g⁻¹ E_S μ' with μ' such
             // that d_C = 0 (and the ground row holds).
@@ -367,6 +379,38 @@ mod tests {
             GroundedSolver::new_analysed_unchecked(&l, l.n(), &analysis)
                 .is_some_and(|r| r.is_err())
         );
+    }
+
+    /// The refinement step (which the shared meshes never need) keeps the solution: forced
+    /// on, the capacitance solve still agrees with elimination, ground free or constrained.
+    #[test]
+    fn forced_refinement_matches_elimination() {
+        let (_, l) = sphere();
+        let n = l.n();
+        for ground in [0, 5] {
+            let gs = GroundedSolver::new_unchecked(&l, ground, None).expect("factor");
+            let (cons, vals) = (vec![0usize, 41, 300, 512], vec![1.0, 0.0, 0.0, 0.5]);
+            let x = gs
+                .dirichlet_refining_above(&l, &cons, &vals, -1.0)
+                .expect("refined");
+            let plain = gs.dirichlet(&l, &cons, &vals).expect("plain");
+            let y = DirichletSolver::new(&l, &cons)
+                .expect("dirichlet")
+                .solve(&vals, None)
+                .expect("solve");
+            for i in 0..n {
+                assert!(
+                    (x[i] - y[i]).abs() < 1e-11,
+                    "ground {ground}: {} vs {}",
+                    x[i],
+                    y[i]
+                );
+                assert!((x[i] - plain[i]).abs() < 1e-11);
+            }
+            for (&c, &v) in cons.iter().zip(&vals) {
+                assert_eq!(x[c], v);
+            }
+        }
     }
 
     /// Bad constraint lists are errors, not panics.
