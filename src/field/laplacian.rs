@@ -142,13 +142,8 @@ pub fn laplacian_pattern(mesh: &TriMesh) -> Result<SymmetricMatrix, SolverError>
     for j in 0..n {
         let (s, e) = (col_ptr[j], col_ptr[j + 1]);
         let col = &mut row_idx[s..e];
+        // (Two half-edges joining one pair would repeat a row: `from_sorted_columns` refuses it.)
         col.sort_unstable();
-        if col.windows(2).any(|w| w[0] == w[1]) {
-            return Err(SolverError::Internal(format!(
-                "two half-edges join vertices {j} and {}",
-                col.windows(2).find(|w| w[0] == w[1]).map_or(j, |w| w[0])
-            )));
-        }
         let d = col.partition_point(|&i| i < j);
         values[s + d] = (e - s - 1) as f64;
     }
@@ -194,26 +189,8 @@ mod tests {
     fn pattern_from_halfedges_is_the_unit_edge_laplacian() {
         let soup = crate::mesh::shapes::icosphere(2);
         let (closed, _) = TriMesh::from_soup(&soup).expect("icosphere");
-        // A disk: the faces around vertex 0 and their neighbours' faces.
-        let cap: Vec<[u32; 3]> = closed
-            .face_ids()
-            .map(|f| closed.face_vertices(f).map(|v| v.0))
-            .filter(|t| t.iter().all(|&v| closed.positions()[v as usize][2] > 0.5))
-            .collect();
-        let mut new_id = vec![u32::MAX; closed.vertex_count()];
-        let mut positions = Vec::new();
-        let tris: Vec<[u32; 3]> = cap
-            .iter()
-            .map(|t| {
-                t.map(|v| {
-                    if new_id[v as usize] == u32::MAX {
-                        new_id[v as usize] = positions.len() as u32;
-                        positions.push(closed.positions()[v as usize]);
-                    }
-                    new_id[v as usize]
-                })
-            })
-            .collect();
+        // A disk: the cap above height 0.5.
+        let (positions, tris) = crate::mesh::tests::faces_above(&closed, 0.5);
         let disk = TriMesh::from_region(positions, tris).expect("disk");
         assert!(!disk.is_closed());
         for m in [&closed, &disk] {

@@ -35,4 +35,4 @@ pub use trimesh::TriMesh;
 pub use validate::InvariantError;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -321,28 +321,32 @@ fn messages_name_counts_and_elements() {
     assert!(!e.contains('\n'));
 }
 
+/// The faces of `m` whose corners all lie above height `z`, with their vertices renumbered in
+/// order of first use: `(positions, triangles)` of a sub-mesh (a disk for a sphere's cap).
+pub(crate) fn faces_above(m: &TriMesh, z: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let mut new_id = vec![u32::MAX; m.vertex_count()];
+    let mut pos = Vec::new();
+    let tris = m
+        .face_ids()
+        .filter(|&f| m.face_vertices(f).iter().all(|&v| m.position(v)[2] > z))
+        .map(|f| {
+            m.face_vertices(f).map(|v| {
+                if new_id[v.idx()] == u32::MAX {
+                    new_id[v.idx()] = pos.len() as u32;
+                    pos.push(m.position(v));
+                }
+                new_id[v.idx()]
+            })
+        })
+        .collect();
+    (pos, tris)
+}
+
 #[test]
 fn from_region_builds_disks_and_refuses_pinches() {
     let (m, _) = TriMesh::from_soup(&super::shapes::icosphere(2)).unwrap();
     // The upper cap: a disk.
-    let faces: Vec<[u32; 3]> = m
-        .face_ids()
-        .filter(|&f| m.face_vertices(f).iter().all(|&v| m.position(v)[2] > -0.2))
-        .map(|f| m.face_vertices(f).map(|v| v.0))
-        .collect();
-    let mut map = std::collections::HashMap::new();
-    let mut pos = Vec::new();
-    let tris: Vec<[u32; 3]> = faces
-        .iter()
-        .map(|t| {
-            t.map(|v| {
-                *map.entry(v).or_insert_with(|| {
-                    pos.push(m.position(super::VertexId(v)));
-                    (pos.len() - 1) as u32
-                })
-            })
-        })
-        .collect();
+    let (pos, tris) = faces_above(&m, -0.2);
     let fast = TriMesh::from_region(pos.clone(), tris.clone()).expect("a disk");
     fast.validate().unwrap();
     let (slow, _) = TriMesh::from_soup_with(
@@ -377,17 +381,8 @@ fn from_region_builds_disks_and_refuses_pinches() {
 /// bit, on a closed mesh and on a disk.
 #[test]
 fn mean_edge_length_is_the_mean_over_edges() {
-    let soup = crate::mesh::shapes::icosphere(2);
-    let (m, _) = TriMesh::from_soup(&soup).expect("icosphere");
-    let disk_tris: Vec<[u32; 3]> = soup.triangles[..20].to_vec();
-    let mut used: Vec<u32> = disk_tris.iter().flatten().copied().collect();
-    used.sort_unstable();
-    used.dedup();
-    let pos: Vec<[f64; 3]> = used.iter().map(|&v| soup.positions[v as usize]).collect();
-    let tris: Vec<[u32; 3]> = disk_tris
-        .iter()
-        .map(|t| t.map(|v| used.binary_search(&v).expect("used") as u32))
-        .collect();
+    let (m, _) = TriMesh::from_soup(&icosphere(2)).expect("icosphere");
+    let (pos, tris) = faces_above(&m, 0.5);
     for mesh in [m, TriMesh::from_region(pos, tris).expect("a disk")] {
         let (mut sum, mut n) = (0.0, 0usize);
         for h in mesh.edges() {
