@@ -38,7 +38,7 @@ use std::rc::Rc;
 use crate::mesh::ids::IdHashMap;
 use crate::mesh::surface_point::SurfacePoint;
 use crate::mesh::trimesh::{norm, sub};
-use crate::mesh::{FaceId, TriMesh, VertexId};
+use crate::mesh::{EditMark, FaceId, TriMesh, VertexId};
 use crate::pipeline::Topology;
 use crate::topology::CriticalKind;
 use crate::trace::contour::{
@@ -205,11 +205,40 @@ struct BarrierCache {
     options: FlowOptions,
 }
 
+/// A state of a [`Builder`] to return to ([`Builder::mark`]): the mesh's mark (its edits
+/// since are undone, not copied) and a copy of the curves, small beside the mesh. The rest
+/// of a builder never changes once it is made (the contours' vertices are curves, the
+/// barrier cache is keyed by the curves' state).
+struct BuilderMark {
+    mesh: EditMark,
+    curves: Curves,
+}
+
 fn fail(s: impl Into<String>) -> LayoutError {
     LayoutError::Failed(s.into())
 }
 
 impl Builder {
+    /// Names the current state ([`Builder::restore`] returns to it). The mesh records its
+    /// edits from the first mark on.
+    fn mark(&mut self) -> BuilderMark {
+        BuilderMark {
+            mesh: self.mesh.mark(),
+            curves: self.curves.clone(),
+        }
+    }
+
+    /// Returns to the state `m` names (the same as a copy of the builder taken then: the
+    /// mesh's arrays and the curves are equal to what they were). Marks taken after `m` are
+    /// no longer usable; `m` is.
+    fn restore(&mut self, m: &BuilderMark) -> Result<(), LayoutError> {
+        self.mesh
+            .undo_to(&m.mesh)
+            .map_err(|e| fail(format!("returning to an earlier layout state: {e}")))?;
+        self.curves = m.curves.clone();
+        Ok(())
+    }
+
     /// A face at a vertex of `chain` with area at most [`MIN_AREA`] of the squared
     /// bounding-box diagonal (embedding a chain makes new faces only at its vertices).
     fn sliver_at(&self, chain: &[VertexId]) -> Option<FaceId> {
@@ -934,7 +963,9 @@ fn build_unfolded(
             )
             .ok_or_else(|| fail(format!("no steepest edge at saddle {s}")))?;
             let u = b.mesh.to(h);
-            let mut copy = b.clone();
+            // The first path goes into the mesh only for this trace: undone after it.
+            let unmerged = b.mark();
+            let copy = &mut b;
             let points: Vec<SurfacePoint> = std::iter::once(SurfacePoint::Vertex(s))
                 .chain(first_path.iter().copied())
                 .collect();
@@ -950,6 +981,7 @@ fn build_unfolded(
             if let Ok((pos, _)) = copy.separatrix_end(s, u, to_single, c1, &o) {
                 ps[1] = pos;
             }
+            b.restore(&unmerged)?;
             if std::env::var_os("TOPCHART_DEBUG").is_some() {
                 eprintln!(
                     "separatrices of saddle {s} merged; retraced apart: {:.3e} of the contour",
@@ -969,7 +1001,7 @@ fn build_unfolded(
         // runs through snapped input vertices, leaving no monotone way across it); if every
         // size is blocked, the first one is kept and the continuation stage reports it.
         let into = to_single.reverse();
-        let snapshot = b.clone();
+        let snapshot = b.mark();
         let mut first: Option<(Builder, [VertexId; 4], [VertexId; 4])> = None;
         let mut first_err: Option<LayoutError> = None;
         let mut chosen: Option<([VertexId; 4], [VertexId; 4])> = None;
@@ -998,7 +1030,7 @@ fn build_unfolded(
                 break;
             }
             if attempt > 0 {
-                b = snapshot.clone();
+                b.restore(&snapshot)?;
             }
             let r = (scale * opts.d * mean_edge).min(0.3 * gap);
             let caps = through.then_some(&all_cap_contours[..]);
@@ -1066,7 +1098,7 @@ fn build_unfolded(
     };
     // Paths are traced in order, each with the earlier ones as barriers; a path the earlier
     // ones block is moved to the front and all are traced again from the state before them.
-    let before = b.clone();
+    let before = b.mark();
     let mut order: Vec<usize> = (0..continuations.len()).collect();
     // The label of every cap point a continuation put there.
     let mut point_key: HashMap<VertexId, String> = HashMap::new();
@@ -1127,7 +1159,7 @@ fn build_unfolded(
         }
         let k = order.remove(pos);
         order.insert(0, k);
-        b = before.clone();
+        b.restore(&before)?;
         cap_points.clear();
         point_key.clear();
     }
@@ -1281,14 +1313,14 @@ fn build_unfolded(
             if order.is_empty() {
                 order.push(0.0);
             }
-            let snapshot = (order.len() > 1).then(|| b.clone());
+            let snapshot = (order.len() > 1).then(|| b.mark());
             let mut first_err = None;
             let mut done = None;
             for (i, &t) in order.iter().enumerate() {
                 if i > 0
                     && let Some(snap) = &snapshot
                 {
-                    *b = snap.clone();
+                    b.restore(snap)?;
                 }
                 match extra_path(b, node, t) {
                     Ok(r) => {
@@ -1417,7 +1449,7 @@ fn build_unfolded(
                 break;
             };
             // A pairing path that cannot be embedded leaves the caps as they were, refined.
-            let before = b.clone();
+            let before = b.mark();
             let kept = cap_points.clone();
             if let Err(e) = add_points(
                 &mut b,
@@ -1431,7 +1463,8 @@ fn build_unfolded(
                 debug_note(format_args!(
                     "pairing failed ({e}): Catmull-Clark refinement"
                 ));
-                (b, cap_points) = (before, kept);
+                b.restore(&before)?;
+                cap_points = kept;
                 subdivide = true;
                 break;
             }
@@ -1487,8 +1520,9 @@ fn build_unfolded(
     // With `pair`, a layout whose caps cannot be split (or whose charts then fail) is refined
     // instead, from the state before the cap splits; if that fails too, the first error stands.
     // (`subdivide` returned above: this is the `pair` mode.) The state before the splits also
-    // serves a second split with other chord halves.
-    let before_caps = b.clone();
+    // serves a second split with other chord halves: it is made when needed, from a copy of
+    // the state after the rings returned to this mark.
+    let caps_mark = b.mark();
 
     // ---- Caps into quads: a ring of quads around a central patch ----
     // In one Tutte embedding of the cap in the unit disk, centred on the extremum, every
@@ -1559,23 +1593,29 @@ fn build_unfolded(
         });
     }
     let canonical = vec![false; plans.len()];
-    let legacy = |flips: &[bool]| split_caps(before_caps.clone(), &plans, flips, chart_seconds, t1);
+    let (ringed, rings) = ring_caps(b, &plans)?;
+    let spare = ringed.clone();
+    let before_caps = || -> Result<Builder, LayoutError> {
+        let mut x = spare.clone();
+        x.restore(&caps_mark)?;
+        Ok(x)
+    };
+    let legacy = |flips: &[bool]| split_caps(before_caps()?, &plans, flips, chart_seconds, t1);
     // The rings do not depend on the chord halves: every cap's ring is embedded once, and
     // only the chords from the extrema (and caps split by spokes) are made per choice. When
     // that fails, every cap is split again in one go from the state before the caps, with
     // every ring radius tried against its chords ([`split_caps`]).
-    let (ringed, rings) = ring_caps(b, &plans, &before_caps);
     let any_free = plans
         .iter()
         .zip(&rings)
         .any(|(p, r)| r.is_none() || p.corners.len() >= 6);
-    let after_rings = any_free.then(|| ringed.clone());
+    let after_rings = any_free.then_some(&spare);
     let finish =
         |b: Builder, flips: &[bool]| finish_caps(b, &plans, &rings, flips, chart_seconds, t1);
     let layout = match finish(ringed, &canonical) {
         Ok((first, used)) => with_best_flips(first, &used, &plans, t1, &mut |flips| {
             let again = after_rings
-                .clone()
+                .cloned()
                 .ok_or_else(|| fail("no free cap to split again"))?;
             match finish(again, flips) {
                 Ok(l) => Ok(l.0),
@@ -1588,7 +1628,6 @@ fn build_unfolded(
         }),
         Err(e) => {
             debug_note(format_args!("chords after the rings failed: {e}"));
-            drop(after_rings);
             match legacy(&canonical) {
                 Ok((first, used)) => with_best_flips(first, &used, &plans, t1, &mut |flips| {
                     legacy(flips).map(|l| l.0)
@@ -1600,7 +1639,10 @@ fn build_unfolded(
     match layout {
         Err(e) => {
             debug_note(format_args!("{e}: Catmull-Clark refinement"));
-            subdivided_layout(before_caps, &extrema, chart_seconds, t1).map_err(|_| e)
+            match before_caps() {
+                Ok(x) => subdivided_layout(x, &extrema, chart_seconds, t1).map_err(|_| e),
+                Err(_) => Err(e),
+            }
         }
         layout => layout,
     }
@@ -1838,15 +1880,14 @@ fn split_caps(
     let mut used = vec![false; plans.len()];
     for (i, plan) in plans.iter().enumerate() {
         let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
-        match ring_with_radii(&mut b, plan, Some(odd), None) {
-            Ok(_) if plan.corners.len() == 4 => {
+        match ring_with_radii(&mut b, plan, Some(odd))? {
+            Some(_) if plan.corners.len() == 4 => {
                 flat_centers.insert(plan.center.0);
             }
-            Ok(_) => used[i] = true,
-            Err(snapshot) => {
+            Some(_) => used[i] = true,
+            None => {
                 used[i] = true;
-                b = (*snapshot).clone();
-                split_by_spokes(&mut b, *snapshot, plan, odd)?;
+                split_by_spokes(&mut b, plan, odd)?;
             }
         }
     }
@@ -1857,22 +1898,16 @@ fn split_caps(
 /// The ring split of one cap ([`split_cap_ring`]), ring radii tried in turn (exact chords can
 /// pass too close to a vertex at one radius and not at another, so the split does not hinge
 /// on one placement); with `centre`, each radius with its chords from the extremum to that
-/// half ([`split_cap_center`]). `Err` with the state before the cap (boxed; `b` is then left as
-/// the last attempt made it) when the corners leave a gap too wide for a ring, or no radius fits.
-/// `known`: a copy of `b` as given, if the caller has one (else it is copied here).
+/// half ([`split_cap_center`]). `None`, with `b` as it was, when the corners leave a gap too
+/// wide for a ring, or no radius fits; `Err` only when the state on entry cannot be restored.
 fn ring_with_radii(
     b: &mut Builder,
     plan: &CapPlan,
     centre: Option<bool>,
-    known: Option<&Builder>,
-) -> Result<RingCap, Box<Builder>> {
+) -> Result<Option<RingCap>, LayoutError> {
     let (center, c, corners) = (plan.center, plan.c, &plan.corners);
-    // The state on entry (`known`, when the caller holds a copy of it already).
-    let snapshot: std::borrow::Cow<'_, Builder> = match known {
-        Some(k) => std::borrow::Cow::Borrowed(k),
-        None => std::borrow::Cow::Owned(b.clone()),
-    };
-    for (k, &rho) in RING_RADII.iter().enumerate() {
+    let entry = b.mark();
+    for &rho in &RING_RADII {
         // Every change a split makes adds faces or curves: an attempt that failed before
         // either left `b` as it was.
         let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
@@ -1883,7 +1918,7 @@ fn ring_with_radii(
             (r, _) => Ok(r),
         });
         match attempt {
-            Ok(Some(ring)) => return Ok(ring),
+            Ok(Some(ring)) => return Ok(Some(ring)),
             // Decided by the corners alone (nothing changed): no other radius changes it.
             Ok(None) => {
                 debug_note(format_args!(
@@ -1893,30 +1928,25 @@ fn ring_with_radii(
             }
             Err(e) => debug_note(format_args!("ring at radius {rho}: {e}")),
         }
-        let changed = b.mesh.face_count() != faces || b.curves.chains.len() != curves;
-        if changed && k + 1 < RING_RADII.len() {
-            *b = snapshot.as_ref().clone();
+        if b.mesh.face_count() != faces || b.curves.chains.len() != curves {
+            b.restore(&entry)?;
         }
     }
-    Err(Box::new(snapshot.into_owned()))
+    Ok(None)
 }
 
 /// Splits a cap by spokes to every other corner (from the second when `odd`); when those to
-/// that half fail (e.g. one grazes a contour vertex next to its corner), from `snapshot` (the
-/// state before the cap, which `b` holds on entry) to the others. The first error when both
-/// fail (the caller then splits again or refines the layout).
-fn split_by_spokes(
-    b: &mut Builder,
-    snapshot: Builder,
-    plan: &CapPlan,
-    odd: bool,
-) -> Result<(), LayoutError> {
+/// that half fail (e.g. one grazes a contour vertex next to its corner), from the state on
+/// entry to the others. The first error when both fail (the caller then splits again or
+/// refines the layout).
+fn split_by_spokes(b: &mut Builder, plan: &CapPlan, odd: bool) -> Result<(), LayoutError> {
     let (center, c, corners) = (plan.center, plan.c, &plan.corners);
+    let entry = b.mark();
     if let Err(e) = split_cap_spokes(b, center, c, corners, odd) {
         debug_note(format_args!(
             "spokes to the chosen half of the corners failed: {e}"
         ));
-        *b = snapshot;
+        b.restore(&entry)?;
         if split_cap_spokes(b, center, c, corners, !odd).is_err() {
             return Err(e);
         }
@@ -1950,25 +1980,16 @@ fn charts_after_caps(
 
 /// The rings of every cap ([`ring_with_radii`] without the chords from the extremum), which
 /// do not depend on the chord halves; `None` for a cap to be split by spokes (its corners
-/// leave a gap too wide for a ring, or no radius fitted one). `before`: a copy of `b` as given.
+/// leave a gap too wide for a ring, or no radius fitted one).
 fn ring_caps(
     mut b: Builder,
     plans: &[CapPlan],
-    before: &Builder,
-) -> (Builder, Vec<Option<RingCap>>) {
+) -> Result<(Builder, Vec<Option<RingCap>>), LayoutError> {
     let mut rings = Vec::with_capacity(plans.len());
-    for (i, plan) in plans.iter().enumerate() {
-        // Before the first cap, `b` is still `before`: no copy of it needed.
-        let known = (i == 0).then_some(before);
-        rings.push(match ring_with_radii(&mut b, plan, None, known) {
-            Ok(ring) => Some(ring),
-            Err(snapshot) => {
-                b = *snapshot;
-                None
-            }
-        });
+    for plan in plans {
+        rings.push(ring_with_radii(&mut b, plan, None)?);
     }
-    (b, rings)
+    Ok((b, rings))
 }
 
 /// The caps' split finished from the state [`ring_caps`] left (`rings`): chords from the
@@ -1997,8 +2018,7 @@ fn finish_caps(
             }
             None => {
                 used[i] = true;
-                let snapshot = b.clone();
-                split_by_spokes(&mut b, snapshot, plan, odd)?;
+                split_by_spokes(&mut b, plan, odd)?;
             }
         }
     }
@@ -2666,6 +2686,9 @@ fn extract_charts(
     chart_seconds: f64,
     t_removal_seconds: f64,
 ) -> Result<Layout, LayoutError> {
+    // The layout's mesh is final: no marks to return to.
+    let mut mesh = mesh;
+    mesh.stop_recording();
     // Embedding must not have made (numerically) degenerate triangles.
     let (lo, hi) = mesh.bounding_box();
     let diag2 = (0..3)

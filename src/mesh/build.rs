@@ -840,6 +840,7 @@ impl TriMesh {
             n_input_faces: nf,
             attributes: VertexAttributes::default(),
             split_log: Vec::new(),
+            undo: None,
         };
         // Interior vertices: the fan around each must close (one cycle through all faces).
         for v in mesh.vertices() {
@@ -911,6 +912,7 @@ impl TriMesh {
             n_input_faces: nf,
             attributes: VertexAttributes::default(),
             split_log: Vec::new(),
+            undo: None,
         };
         debug_assert!(an.usable.iter().all(|&u| u));
         (

@@ -50,10 +50,10 @@ impl TriMesh {
     #[inline]
     fn link(&mut self, a: HalfedgeId, b: HalfedgeId) {
         if a.is_valid() {
-            self.twin[a.idx()] = b;
+            self.write_twin(a.idx(), b);
         }
         if b.is_valid() {
-            self.twin[b.idx()] = a;
+            self.write_twin(b.idx(), a);
         }
     }
 
@@ -89,15 +89,17 @@ impl TriMesh {
         let k = (h.0 % 3) as usize;
         let h_bc = self.next(h);
         let h_bc_twin = self.twin(h_bc);
-        self.faces[f0.idx()][(k + 1) % 3] = m;
+        let mut t0 = self.faces[f0.idx()];
+        t0[(k + 1) % 3] = m;
+        self.write_face(f0.idx(), t0);
         let f2 = self.push_face([m, b, c], self.face_origin(f0));
         let [f2_mb, f2_bc, f2_cm] = self.face_halfedges(f2);
         self.link(f2_bc, h_bc_twin);
         self.link(f2_cm, h_bc); // h_bc now runs m→c
         if self.out[b.idx()] == h_bc {
-            self.out[b.idx()] = f2_bc;
+            self.write_out(b.idx(), f2_bc);
         }
-        self.out[m.idx()] = f2_mb;
+        self.write_out(m.idx(), f2_mb);
 
         if g.is_valid() {
             // Face f1 = (b, a, d) with g = b→a at corner j becomes (b, m, d); f3 = (m, a, d).
@@ -106,7 +108,9 @@ impl TriMesh {
             let d = self.opposite_vertex(g);
             let g_ad = self.next(g);
             let g_ad_twin = self.twin(g_ad);
-            self.faces[f1.idx()][(j + 1) % 3] = m;
+            let mut t1 = self.faces[f1.idx()];
+            t1[(j + 1) % 3] = m;
+            self.write_face(f1.idx(), t1);
             let f3 = self.push_face([m, a, d], self.face_origin(f1));
             let [f3_ma, f3_ad, f3_dm] = self.face_halfedges(f3);
             self.link(f3_ad, g_ad_twin);
@@ -114,12 +118,12 @@ impl TriMesh {
             self.link(f3_ma, h); // h: a→m
             self.link(f2_mb, g); // g: b→m
             if self.out[a.idx()] == g_ad {
-                self.out[a.idx()] = f3_ad;
+                self.write_out(a.idx(), f3_ad);
             }
         } else {
             // Boundary edge: a→m and m→b stay twinless; m's fan starts at m→b.
-            self.twin[h.idx()] = HalfedgeId::INVALID;
-            self.twin[f2_mb.idx()] = HalfedgeId::INVALID;
+            self.write_twin(h.idx(), HalfedgeId::INVALID);
+            self.write_twin(f2_mb.idx(), HalfedgeId::INVALID);
         }
         Ok(m)
     }
@@ -137,7 +141,7 @@ impl TriMesh {
             return;
         }
         if let Some(h) = self.outgoing(v).min() {
-            self.out[v.idx()] = h;
+            self.write_out(v.idx(), h);
         }
     }
 
@@ -164,7 +168,7 @@ impl TriMesh {
         let t12 = self.twin(h12);
         let t20 = self.twin(h20);
         // f = (v0, v1, m); fa = (v1, v2, m); fb = (v2, v0, m).
-        self.faces[f.idx()] = [v0, v1, m];
+        self.write_face(f.idx(), [v0, v1, m]);
         let origin = self.face_origin(f);
         let fa = self.push_face([v1, v2, m], origin);
         let fb = self.push_face([v2, v0, m], origin);
@@ -177,12 +181,12 @@ impl TriMesh {
         self.link(h20, fb_0m);
         self.link(fa_2m, fb_m2);
         if self.out[v1.idx()] == h12 {
-            self.out[v1.idx()] = fa_12;
+            self.write_out(v1.idx(), fa_12);
         }
         if self.out[v2.idx()] == h20 {
-            self.out[v2.idx()] = fb_20;
+            self.write_out(v2.idx(), fb_20);
         }
-        self.out[m.idx()] = h20;
+        self.write_out(m.idx(), h20);
         Ok(m)
     }
 }

@@ -5,6 +5,7 @@
 //! - [`build`]: validation ([`analyze`], [`Defect`]) and construction ([`TriMesh::from_soup`]).
 //! - [`trimesh`]: the mesh, O(1) adjacency and small vector helpers.
 //! - [`edit`]: edge and face splits keeping attributes and face provenance.
+//! - [`undo`]: marks and rollback of edits, without copying the mesh.
 //! - [`validate`]: the invariant checker used by tests after edits.
 //! - [`stats`]: the numbers `topchart info` prints.
 //! - [`surface_point`]: points on vertices, edges or faces.
@@ -23,6 +24,7 @@ pub mod soup;
 pub mod stats;
 pub mod surface_point;
 pub mod trimesh;
+pub mod undo;
 pub mod validate;
 
 pub use build::{BuildInfo, BuildOptions, Defect, InvalidMesh, SoupAnalysis, analyze};
@@ -32,6 +34,7 @@ pub use soup::{PolygonProblem, TriangleSoup};
 pub use stats::{MeshStats, soup_stats};
 pub use surface_point::SurfacePoint;
 pub use trimesh::TriMesh;
+pub use undo::{EditMark, UndoError};
 pub use validate::InvariantError;
 
 #[cfg(test)]

@@ -53,6 +53,8 @@ pub struct TriMesh {
     pub(crate) n_input_faces: usize,
     pub(crate) attributes: VertexAttributes,
     pub(crate) split_log: Vec<[VertexId; 3]>,
+    /// What edits overwrote, while recording ([`TriMesh::mark`], [`super::undo`]).
+    pub(crate) undo: Option<super::undo::UndoLog>,
 }
 
 impl TriMesh {
@@ -141,7 +143,7 @@ impl TriMesh {
 
     /// Moves `v` (connectivity is unchanged).
     pub fn set_position(&mut self, v: VertexId, p: [f64; 3]) {
-        self.positions[v.idx()] = p;
+        self.write_position(v.idx(), p);
     }
 
     /// Faces as vertex triples (counter-clockwise).
@@ -193,9 +195,11 @@ impl TriMesh {
             return None;
         }
         if let Some(i) = self.attributes.find(name) {
+            self.log_channel(i);
             self.attributes.values[i] = values;
             Some(i)
         } else {
+            self.log_channel_count();
             self.attributes.names.push(name.to_string());
             self.attributes.values.push(values);
             Some(self.attributes.len() - 1)
@@ -212,6 +216,7 @@ impl TriMesh {
     /// Mutable values of channel `name`, if present.
     pub fn attribute_mut(&mut self, name: &str) -> Option<&mut [f64]> {
         let i = self.attributes.find(name)?;
+        self.log_channel(i);
         Some(self.attributes.values[i].as_mut_slice())
     }
 
