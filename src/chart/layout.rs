@@ -35,6 +35,8 @@ use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::rc::Rc;
 
+use rayon::prelude::*;
+
 use crate::mesh::ids::IdHashMap;
 use crate::mesh::surface_point::SurfacePoint;
 use crate::mesh::trimesh::{norm, sub};
@@ -279,13 +281,24 @@ impl Builder {
 
     /// Barriers: every flow/spoke curve and every saddle, minus `allow` vertices.
     fn barriers(&self, allow: &[VertexId]) -> FlowOptions {
+        let base = self.barrier_base();
+        let mut o = base.options.clone();
+        for &v in allow {
+            o.barrier_vertices.remove(v);
+        }
+        o
+    }
+
+    /// [`Builder::barriers`] with no exceptions, from the cache (made first if the curves
+    /// changed since).
+    fn barrier_base(&self) -> Rc<BarrierCache> {
         let cached = self
             .barrier_cache
             .borrow()
             .as_ref()
             .filter(|c| c.state == self.curves.state())
             .cloned();
-        let base = match cached {
+        match cached {
             Some(c) => c,
             None => {
                 let mut options = self.build_barriers();
@@ -307,12 +320,7 @@ impl Builder {
                 *self.barrier_cache.borrow_mut() = Some(Rc::clone(&c));
                 c
             }
-        };
-        let mut o = base.options.clone();
-        for &v in allow {
-            o.barrier_vertices.remove(v);
         }
-        o
     }
 
     /// [`Builder::barriers`] with no exceptions, built from the curves.
@@ -372,20 +380,7 @@ impl Builder {
     /// backtracks out of the wrong one).
     fn barriers_from(&self, x: VertexId, allow: &[VertexId]) -> FlowOptions {
         let mut o = self.barriers(allow);
-        for ch in &self.curves.chains {
-            if let CurveKind::Contour(_) = ch.kind
-                && ch.vertices.contains(&x)
-            {
-                let n = ch.vertices.len();
-                for i in 0..n {
-                    o.barrier_edges
-                        .insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
-                    if ch.vertices[i] != x {
-                        o.barrier_vertices.insert(ch.vertices[i]);
-                    }
-                }
-            }
-        }
+        wall_contours_through(&mut o, &self.curves, x);
         o
     }
 
@@ -1046,12 +1041,12 @@ fn build_unfolded(
                     first_err.get_or_insert(e);
                 }
                 Ok((corners, ends)) => {
-                    let clear = corners
+                    let starts: Vec<(VertexId, Direction)> = corners
                         .iter()
-                        .all(|&x| !continuation_blocked(&b, x, to_single, &all_cap_contours))
-                        && ends
-                            .iter()
-                            .all(|&q| !continuation_blocked(&b, q, into, &all_cap_contours));
+                        .map(|&x| (x, to_single))
+                        .chain(ends.iter().map(|&q| (q, into)))
+                        .collect();
+                    let clear = !any_continuation_blocked(&b, &starts, &all_cap_contours);
                     if clear {
                         chosen = Some((corners, ends));
                         break;
@@ -1233,17 +1228,25 @@ fn build_unfolded(
         } else {
             gaps.iter().take(8).map(|x| x.1).collect()
         };
+        // The dry runs only read the mesh: side by side.
+        let starts: Vec<Option<SurfacePoint>> =
+            spots.iter().map(|&tc| b.contour_point(c, tc)).collect();
+        let (mesh, dir) = (&b.mesh, dir_out(node));
+        let ends: Vec<Option<SurfacePoint>> = starts
+            .par_iter()
+            .map(|p| {
+                let path = trace_flow(mesh, f, (*p)?, dir, stops, o).ok()?;
+                match path.end {
+                    FlowEnd::Stop(q) => Some(q),
+                    FlowEnd::Critical(_) => None,
+                }
+            })
+            .collect();
         spots
             .into_iter()
-            .map(|tc| {
-                let dest = b.contour_point(c, tc).and_then(|p| {
-                    trace_flow(&b.mesh, f, p, dir_out(node), stops, o)
-                        .ok()
-                        .and_then(|path| match path.end {
-                            FlowEnd::Stop(q) => cap_of_point(b, q),
-                            FlowEnd::Critical(_) => None,
-                        })
-                });
+            .zip(ends)
+            .map(|(tc, end)| {
+                let dest = end.and_then(|q| cap_of_point(b, q));
                 (tc, dest.filter(|&d| d != node))
             })
             .collect()
@@ -2125,15 +2128,48 @@ fn rhombus(
     Ok((corners, ends))
 }
 
-/// Whether the continuation of a rhombus corner `x` (in direction `dir`, to a cap contour)
-/// would fail with the curves embedded so far (a dry run; corners on a cap contour need none).
-fn continuation_blocked(b: &Builder, x: VertexId, dir: Direction, caps: &[usize]) -> bool {
-    if caps.iter().any(|&c| b.contour_vertices(c).contains(&x)) {
+/// Adds every contour of `curves` through `x` to the barriers `o` (all its edges, all its
+/// vertices but `x`: see [`Builder::barriers_from`]).
+fn wall_contours_through(o: &mut FlowOptions, curves: &Curves, x: VertexId) {
+    for ch in &curves.chains {
+        if let CurveKind::Contour(_) = ch.kind
+            && ch.vertices.contains(&x)
+        {
+            let n = ch.vertices.len();
+            for i in 0..n {
+                o.barrier_edges
+                    .insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                if ch.vertices[i] != x {
+                    o.barrier_vertices.insert(ch.vertices[i]);
+                }
+            }
+        }
+    }
+}
+
+/// Whether the continuation of any of `starts` (a rhombus corner or end and its direction)
+/// would be blocked at once: traced (not embedded) to the caps' contours with the current
+/// barriers and the contours through its start walled off, it fails. A start on a cap
+/// contour needs no continuation. The dry runs only read the builder: they run side by side.
+fn any_continuation_blocked(b: &Builder, starts: &[(VertexId, Direction)], caps: &[usize]) -> bool {
+    let todo: Vec<(VertexId, Direction)> = starts
+        .iter()
+        .copied()
+        .filter(|&(x, _)| !caps.iter().any(|&c| b.contour_vertices(c).contains(&x)))
+        .collect();
+    if todo.is_empty() {
         return false;
     }
     let stops = b.contour_stops(caps);
-    let o = b.barriers_from(x, &[x]);
-    trace_flow(&b.mesh, b.f(), SurfacePoint::Vertex(x), dir, &stops, &o).is_err()
+    // `barriers_from(x, &[x])` for each, made side by side from the cached barriers.
+    let base = b.barrier_base();
+    let (mesh, f, curves, base) = (&b.mesh, b.f(), &b.curves, &base.options);
+    todo.par_iter().any(|&(x, dir)| {
+        let mut o = base.clone();
+        o.barrier_vertices.remove(x);
+        wall_contours_through(&mut o, curves, x);
+        trace_flow(mesh, f, SurfacePoint::Vertex(x), dir, &stops, &o).is_err()
+    })
 }
 
 /// Embeds one chord of a cap map exactly, failing if it meets another curve anywhere but at

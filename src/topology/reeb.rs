@@ -92,7 +92,8 @@ impl ReebGraph {
     /// Re-runs the sweep and, for each probe `(position, arc)` (sorted by position), returns
     /// a half-edge crossing the level set just above vertex `f.order[position]` whose contour
     /// component belongs to `arc` (`None` if the arc has no contour there). Used to start
-    /// walking iso-contours of a given arc.
+    /// walking iso-contours of a given arc. The sweep stops after the last probe (the graph
+    /// it would finish is [`ReebGraph::compute`]'s).
     pub fn probe(
         mesh: &TriMesh,
         f: &SimpleFunction,
@@ -131,6 +132,10 @@ impl ReebGraph {
         let mut next_probe = 0usize;
 
         for (pos, &v) in f.order.iter().enumerate() {
+            // Probing only: nothing after the last probe changes an answer.
+            if !probes.is_empty() && next_probe == probes.len() {
+                break;
+            }
             if mesh.is_boundary_vertex(v) {
                 return Err(ReebError::Boundary(v));
             }
@@ -249,7 +254,7 @@ impl ReebGraph {
                 next_probe += 1;
             }
         }
-        if arcs.iter().any(|a| a.upper == UNSET) {
+        if probes.is_empty() && arcs.iter().any(|a| a.upper == UNSET) {
             let v = f.order.last().copied().unwrap_or(VertexId(0));
             return Err(ReebError::Inconsistent(v));
         }
