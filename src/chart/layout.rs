@@ -786,10 +786,20 @@ fn build_unfolded(
     opts: &LayoutOptions,
     t0: std::time::Instant,
 ) -> Result<Layout, LayoutError> {
-    let mut m = mesh.clone();
-    m.set_attribute(F, topo.function.values.clone())
-        .ok_or_else(|| fail("function length"))?;
-    let specs = contour_specs(mesh, &topo.function, &topo.reeb, &opts.contours)?;
+    // The copy of the mesh to refine and the contours' levels and starts, side by side.
+    let ((m, with_f, mean_edge), specs) = rayon::join(
+        || {
+            let mut m = mesh.clone();
+            let with_f = m.set_attribute(F, topo.function.values.clone()).is_some();
+            (m, with_f, mesh.mean_edge_length())
+        },
+        || contour_specs(mesh, &topo.function, &topo.reeb, &opts.contours),
+    );
+    if !with_f {
+        return Err(fail("function length"));
+    }
+    let mut m = m;
+    let specs = specs?;
     // The attribute is the simple function itself: its critical points are the topology's.
     let critical: crate::mesh::ids::IdHashSet<u32> =
         topo.critical_points.iter().map(|c| c.vertex.0).collect();
@@ -809,7 +819,6 @@ fn build_unfolded(
         .collect();
     let (lo, hi) = m.bounding_box();
     let diag2 = (0..3).map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k])).sum();
-    let mean_edge = mesh.mean_edge_length();
     let mut b = Builder {
         mesh: m,
         curves,
@@ -1883,7 +1892,7 @@ fn split_caps(
     let mut used = vec![false; plans.len()];
     for (i, plan) in plans.iter().enumerate() {
         let odd = plan.odd ^ flips.get(i).copied().unwrap_or(false);
-        match ring_with_radii(&mut b, plan, Some(odd))? {
+        match ring_with_radii(&mut b, plan, Some(odd), None)? {
             Some(_) if plan.corners.len() == 4 => {
                 flat_centers.insert(plan.center.0);
             }
@@ -1903,23 +1912,29 @@ fn split_caps(
 /// on one placement); with `centre`, each radius with its chords from the extremum to that
 /// half ([`split_cap_center`]). `None`, with `b` as it was, when the corners leave a gap too
 /// wide for a ring, or no radius fits; `Err` only when the state on entry cannot be restored.
+/// `start`: the cap's [`CapStart`] in the state `b` is in, if the caller made it already.
 fn ring_with_radii(
     b: &mut Builder,
     plan: &CapPlan,
     centre: Option<bool>,
+    start: Option<CapStart>,
 ) -> Result<Option<RingCap>, LayoutError> {
     let (center, c, corners) = (plan.center, plan.c, &plan.corners);
     let entry = b.mark();
+    // Every attempt starts from the state on entry: one start serves them all.
+    let start =
+        start.unwrap_or_else(|| CapStart::new(&b.mesh, &b.curves, b.contour_curve[c], plan));
     for &rho in &RING_RADII {
         // Every change a split makes adds faces or curves: an attempt that failed before
         // either left `b` as it was.
         let (faces, curves) = (b.mesh.face_count(), b.curves.chains.len());
-        let attempt = split_cap_ring(b, center, c, corners, rho).and_then(|r| match (r, centre) {
-            (Some(ring), Some(odd)) => {
-                split_cap_center(b, center, c, &ring, odd).map(|()| Some(ring))
-            }
-            (r, _) => Ok(r),
-        });
+        let attempt =
+            split_cap_ring(b, center, corners, rho, &start).and_then(|r| match (r, centre) {
+                (Some(ring), Some(odd)) => {
+                    split_cap_center(b, center, c, &ring, odd).map(|()| Some(ring))
+                }
+                (r, _) => Ok(r),
+            });
         match attempt {
             Ok(Some(ring)) => return Ok(Some(ring)),
             // Decided by the corners alone (nothing changed): no other radius changes it.
@@ -1988,9 +2003,18 @@ fn ring_caps(
     mut b: Builder,
     plans: &[CapPlan],
 ) -> Result<(Builder, Vec<Option<RingCap>>), LayoutError> {
+    // Every cap's start on the state before the rings, side by side: a ring changes nothing
+    // in the other caps (see [`CapStart`]).
+    let starts: Vec<CapStart> = {
+        let (mesh, curves, ids) = (&b.mesh, &b.curves, &b.contour_curve);
+        plans
+            .par_iter()
+            .map(|p| CapStart::new(mesh, curves, ids[p.c], p))
+            .collect()
+    };
     let mut rings = Vec::with_capacity(plans.len());
-    for plan in plans {
-        rings.push(ring_with_radii(&mut b, plan, None)?);
+    for (plan, start) in plans.iter().zip(starts) {
+        rings.push(ring_with_radii(&mut b, plan, None, Some(start))?);
     }
     Ok((b, rings))
 }
@@ -2249,33 +2273,66 @@ fn centred_cap_map(
     corners: &[VertexId],
     targets: &[VertexId],
 ) -> Result<CapMap, LayoutError> {
-    let map = super::disk::DiskMap::centred(&b.mesh, &faces.faces, center, corners)
-        .map_err(|e| fail(format!("cap of vertex {center}: {e}")))?;
+    cap_map_in(&b.mesh, center, &faces.faces, corners, targets).map_err(fail)
+}
+
+/// [`centred_cap_map`] from the mesh and the cap's faces (the error: its message).
+fn cap_map_in(
+    mesh: &TriMesh,
+    center: VertexId,
+    faces: &[FaceId],
+    corners: &[VertexId],
+    targets: &[VertexId],
+) -> Result<CapMap, String> {
+    let map = super::disk::DiskMap::centred(mesh, faces, center, corners)
+        .map_err(|e| format!("cap of vertex {center}: {e}"))?;
     let apex = map
         .uv_of(center)
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost its centre")))?;
+        .ok_or_else(|| format!("cap of vertex {center} lost its centre"))?;
     let t = targets
         .iter()
         .map(|&p| map.uv_of(p))
         .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| fail(format!("cap of vertex {center} lost a corner")))?;
+        .ok_or_else(|| format!("cap of vertex {center} lost a corner"))?;
     Ok((map.global_uv(), apex, t))
+}
+
+/// A cap's faces and its map centred on the extremum with the corners on the unit circle,
+/// as a ring split starts from ([`split_cap_ring`]): the same for every ring radius tried
+/// from one state, and for a cap whose neighbours in the layout got their rings first
+/// (rings change nothing outside their caps, and caps share no face or contour).
+struct CapStart {
+    faces: Vec<FaceId>,
+    map: Result<CapMap, String>,
+}
+
+impl CapStart {
+    fn new(mesh: &TriMesh, curves: &Curves, curve: u32, plan: &CapPlan) -> Self {
+        let faces = cap_faces_in(mesh, curves, curve, plan.center);
+        let map = cap_map_in(mesh, plan.center, &faces, &plan.corners, &plan.corners);
+        Self { faces, map }
+    }
 }
 
 /// Splits a cap into a ring of `n` quads around a central patch (one quad for `n = 4`, else
 /// `n / 2` quads around the extremum); see the caps step of [`build_layout`]. `Ok(false)`,
 /// with nothing changed, when the corners leave a gap wider than [`RING_MAX_GAP`] as seen
 /// from the extremum: such caps are split by spokes.
+/// `start`: the cap's faces and map in the state `b` is in ([`CapStart`]).
 fn split_cap_ring(
     b: &mut Builder,
     center: VertexId,
-    c: usize,
     corners: &[VertexId],
     rho: f64,
+    start: &CapStart,
 ) -> Result<Option<RingCap>, LayoutError> {
     let n = corners.len();
-    let mut faces = CapFaces::new(b, center, c);
-    let (mut uv, apex, targets) = centred_cap_map(b, center, &faces, corners, corners)?;
+    let mut faces = CapFaces {
+        faces: start.faces.clone(),
+        known: b.mesh.face_count(),
+        map: None,
+    };
+    let (mut uv, apex, targets) = start.map.clone().map_err(fail)?;
     // The ring must be convex around the extremum: consecutive ring points less than half a
     // turn apart as seen from it. Ring points start on their corners' rays and are spread
     // towards equal angles as far as needed (corners of a cap often come in close pairs, a
@@ -2683,8 +2740,11 @@ impl CapFaces {
 /// The faces of the cap around `center` bounded by contour `c`: flood fill from the faces at
 /// `center` across every edge but the contour's.
 fn cap_faces(b: &Builder, center: VertexId, c: usize) -> Vec<FaceId> {
-    let curve = b.contour_curve[c];
-    let mesh = &b.mesh;
+    cap_faces_in(&b.mesh, &b.curves, b.contour_curve[c], center)
+}
+
+/// [`cap_faces`] from the mesh and curves (`curve`: the contour's curve id).
+fn cap_faces_in(mesh: &TriMesh, curves: &Curves, curve: u32, center: VertexId) -> Vec<FaceId> {
     let mut seen: crate::mesh::ids::IdHashSet<u32> = Default::default();
     let mut stack: Vec<FaceId> = Vec::new();
     for h in mesh.outgoing(center) {
@@ -2698,7 +2758,7 @@ fn cap_faces(b: &Builder, center: VertexId, c: usize) -> Vec<FaceId> {
         out.push(f);
         for h in mesh.face_halfedges(f) {
             let k = super::curves::key(mesh.from(h), mesh.to(h));
-            if b.curves.edges.get(&k) == Some(&curve) {
+            if curves.edges.get(&k) == Some(&curve) {
                 continue;
             }
             let t = mesh.twin(h);
@@ -2730,10 +2790,15 @@ fn extract_charts(
     let diag2 = (0..3)
         .map(|k| (hi[k] - lo[k]) * (hi[k] - lo[k]))
         .sum::<f64>();
-    if let Some(f) = mesh
-        .face_ids()
-        .find(|&f| !(mesh.face_area(f) > MIN_AREA * diag2))
-    {
+    // The check and the charts' flood fill side by side (the fill is wasted if it fails).
+    let (degenerate, regions) = rayon::join(
+        || {
+            mesh.face_ids()
+                .find(|&f| !(mesh.face_area(f) > MIN_AREA * diag2))
+        },
+        || Regions::compute(&mesh, curves),
+    );
+    if let Some(f) = degenerate {
         if std::env::var_os("TOPCHART_DEBUG").is_some() {
             debug_sliver(&mesh, curves, f);
         }
@@ -2743,7 +2808,12 @@ fn extract_charts(
             mesh.face_area(f) / diag2
         )));
     }
-    let regions = Regions::compute(&mesh, curves);
+    // Every chart's boundary loops, side by side (judged in order below).
+    let all_loops: Vec<Option<Vec<Vec<VertexId>>>> = (0..regions.len() as u32)
+        .into_par_iter()
+        .map(|r| regions.boundary_loops(&mesh, r))
+        .collect();
+    let Regions { of_face, faces } = regions;
     // Cut-degree of every vertex (a table by id).
     let mut degree: Vec<u32> = vec![0; mesh.vertex_count()];
     for &(a, b) in curves.edges.keys() {
@@ -2755,11 +2825,9 @@ fn extract_charts(
     }
     let is_node =
         |v: VertexId| degree.get(v.idx()).copied().unwrap_or(0) >= 3 || centers.contains(&v.0);
-    let mut charts = Vec::with_capacity(regions.len());
-    for r in 0..regions.len() as u32 {
-        let loops = regions
-            .boundary_loops(&mesh, r)
-            .ok_or_else(|| fail(format!("chart {r} has a pinched boundary")))?;
+    let mut charts = Vec::with_capacity(faces.len());
+    for (r, (loops, faces)) in (0u32..).zip(all_loops.into_iter().zip(faces)) {
+        let loops = loops.ok_or_else(|| fail(format!("chart {r} has a pinched boundary")))?;
         if loops.len() != 1 {
             return Err(fail(format!(
                 "chart {r} has {} boundary loops (not a disk)",
@@ -2797,7 +2865,7 @@ fn extract_charts(
                 let desc: Vec<String> = corners.iter().map(|&v| describe(v)).collect();
                 return Err(fail(format!(
                     "chart {r} has {n} corners ({} faces, {} boundary vertices): {}",
-                    regions.faces[r as usize].len(),
+                    faces.len(),
                     boundary.len(),
                     desc.join(" ")
                 )));
@@ -2808,13 +2876,13 @@ fn extract_charts(
             kind,
             corners,
             boundary,
-            faces: regions.faces[r as usize].clone(),
+            faces,
         });
     }
     Ok(Layout {
         mesh,
         charts,
-        chart_of_face: regions.of_face,
+        chart_of_face: of_face,
         chart_seconds,
         t_removal_seconds,
         subdivision: None,
