@@ -5,6 +5,8 @@
 //! Used to reproject smoothed quad vertices onto the input surface and to measure Hausdorff
 //! distances.
 
+use rayon::prelude::*;
+
 use super::trimesh::{add, dot, scale, sub};
 
 /// Triangles per leaf.
@@ -253,13 +255,23 @@ impl<'a> Prepared<'a> {
             .iter()
             .filter(|t| t.iter().all(|&i| (i as usize) < positions.len()))
             .collect();
-        let mut centroids = Vec::with_capacity(valid.len());
-        let mut boxes = Vec::with_capacity(valid.len());
-        for t in &valid {
+        let centroid = |t: &&[u32; 3]| {
             let t = t.map(|i| positions[i as usize]);
-            centroids.push(scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0));
-            boxes.push(box_of(&t));
-        }
+            scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0)
+        };
+        let bounds = |t: &&[u32; 3]| box_of(&t.map(|i| positions[i as usize]));
+        // Large sets side by side (the same values in the same order).
+        let (centroids, boxes) = if valid.len() >= PARALLEL_BUILD_MIN {
+            rayon::join(
+                || valid.par_iter().map(centroid).collect(),
+                || valid.par_iter().map(bounds).collect(),
+            )
+        } else {
+            (
+                valid.iter().map(centroid).collect(),
+                valid.iter().map(bounds).collect(),
+            )
+        };
         Self {
             valid,
             centroids,
@@ -302,7 +314,14 @@ impl Bvh {
         };
         root[0] = ctx.build(&mut order, 0, rest, 1);
         // Store the triangles in leaf order (the same triangles, read contiguously).
-        let tris = order.iter().map(|&t| corners(valid[t as usize])).collect();
+        let tris = if count >= PARALLEL_BUILD_MIN {
+            order
+                .par_iter()
+                .map(|&t| corners(valid[t as usize]))
+                .collect()
+        } else {
+            order.iter().map(|&t| corners(valid[t as usize])).collect()
+        };
         Self::from_parts(nodes, order, tris)
     }
 

@@ -8,6 +8,8 @@
 //! lower the smallest scaled Jacobian of the quads around the vertex below both its current
 //! value and [`GOOD_JACOBIAN`], so smoothing never inverts or degrades the worst element it touches.
 
+use rayon::prelude::*;
+
 use crate::mesh::bvh::Bvh;
 use crate::mesh::descend::closest_by_descent;
 use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
@@ -329,16 +331,40 @@ impl<'a> Repair<'a> {
             .iter()
             .map(|&f| surface.face_vertices(f).map(|v| v.0))
             .collect();
-        let bvh = Bvh::new(surface.positions(), &faces);
-        let normals: Vec<[f64; 3]> = face_ids.iter().map(|&f| surface.face_normal(f)).collect();
+        let (bvh, normals) = rayon::join(
+            || Bvh::new(surface.positions(), &faces),
+            || -> Vec<[f64; 3]> {
+                face_ids
+                    .par_iter()
+                    .map(|&f| surface.face_normal(f))
+                    .collect()
+            },
+        );
         let n = quads.positions.len();
         let (nbrs, around) = adjacency(quads);
         // Reference normal of every quad: the surface normals at its corners, summed.
         // Measuring against it (not only against the quad's own normal) rejects moves that
         // would flip a whole quad over. Only quads of the near charts are ever measured.
-        // The closest triangle of every vertex is looked up once (a vertex has up to four
-        // quads), on first use.
-        let mut closest_of: Vec<Option<Option<usize>>> = vec![None; n];
+        // The closest triangle of every vertex of those quads, looked up once (a vertex has
+        // up to four quads), side by side.
+        let mut needed = vec![false; n];
+        for (q, c) in quads.quads.iter().zip(&quads.chart) {
+            if near.contains(c) {
+                for &i in q {
+                    needed[i as usize] = true;
+                }
+            }
+        }
+        let closest_of: Vec<Option<usize>> = (0..n)
+            .into_par_iter()
+            .map(|v| {
+                if needed[v] {
+                    bvh.closest(quads.positions[v]).map(|c| c.triangle)
+                } else {
+                    None
+                }
+            })
+            .collect();
         let reference: Vec<[f64; 3]> = quads
             .quads
             .iter()
@@ -347,10 +373,7 @@ impl<'a> Repair<'a> {
                 let mut r = [0.0; 3];
                 if near.contains(c) {
                     for &i in q {
-                        let t = *closest_of[i as usize].get_or_insert_with(|| {
-                            bvh.closest(quads.positions[i as usize]).map(|c| c.triangle)
-                        });
-                        if let Some(t) = t {
+                        if let Some(t) = closest_of[i as usize] {
                             r = add(r, normals[t]);
                         }
                     }
