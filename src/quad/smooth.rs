@@ -65,6 +65,46 @@ fn corner_jacobian_against(p: &[[f64; 3]; 4], i: usize, n: [f64; 3]) -> Option<f
     (l1 > 0.0 && l2 > 0.0).then(|| dot(cross(e1, e2), n) / (l1 * l2))
 }
 
+/// A quad's quality under `metric` against its reference normal `r` (see [`RepairMetric`]):
+/// under `Reference`, `scaled_jacobian_against(p, r).min(quad_min_scaled_jacobian(p))`; under
+/// `OwnNormal`, `quad_min_scaled_jacobian(p)` capped by the cosine between the quad's Newell
+/// normal and `r`. Bit for bit those expressions, with the corners' edges, lengths and the
+/// Newell normal worked out once.
+fn repair_quality(p: &[[f64; 3]; 4], r: [f64; 3], metric: RepairMetric) -> f64 {
+    let mut raw = [0.0; 3];
+    for i in 0..4 {
+        raw = add(raw, cross(p[i], p[(i + 1) % 4]));
+    }
+    let nl = norm(raw);
+    // Every corner's edge cross product and length product (`None`: an edge of length 0).
+    let mut corners = [None; 4];
+    for (i, c) in corners.iter_mut().enumerate() {
+        let e1 = sub(p[(i + 1) % 4], p[i]);
+        let e2 = sub(p[(i + 3) % 4], p[i]);
+        let (l1, l2) = (norm(e1), norm(e2));
+        *c = (l1 > 0.0 && l2 > 0.0).then(|| (cross(e1, e2), l1 * l2));
+    }
+    let against = |n: [f64; 3]| {
+        let mut m = f64::INFINITY;
+        for c in &corners {
+            match c {
+                Some((x, l)) => m = m.min(dot(*x, n) / l),
+                None => return -1.0,
+            }
+        }
+        m
+    };
+    let own = if nl > 0.0 {
+        against(scale(raw, 1.0 / nl))
+    } else {
+        -1.0
+    };
+    match metric {
+        RepairMetric::Reference => against(r).min(own),
+        RepairMetric::OwnNormal => own.min(dot(raw, r) / nl.max(f64::MIN_POSITIVE)),
+    }
+}
+
 /// Neighbours of every vertex and the quads around it.
 fn adjacency(quads: &QuadMesh) -> (Vec<Vec<u32>>, Vec<Vec<u32>>) {
     let n = quads.positions.len();
@@ -430,21 +470,7 @@ impl<'a> Repair<'a> {
         } = self;
         let quad_sj = |pos: &[[f64; 3]], qi: u32| {
             let q = quads.quads[qi as usize];
-            let p = q.map(|i| pos[i as usize]);
-            let r = reference[qi as usize];
-            match metric {
-                RepairMetric::Reference => {
-                    scaled_jacobian_against(&p, r).min(quad_min_scaled_jacobian(&p))
-                }
-                RepairMetric::OwnNormal => {
-                    let mut nrm = [0.0; 3];
-                    for i in 0..4 {
-                        nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
-                    }
-                    let agree = dot(nrm, r) / norm(nrm).max(f64::MIN_POSITIVE);
-                    quad_min_scaled_jacobian(&p).min(agree)
-                }
-            }
+            repair_quality(&q.map(|i| pos[i as usize]), reference[qi as usize], metric)
         };
         // The qualities of the quads around `v`.
         let local = |pos: &[[f64; 3]], v: usize, out: &mut Vec<f64>| {
@@ -673,5 +699,61 @@ impl<'a> Repair<'a> {
             }
         }
         moved_count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fused quality is the composed one bit for bit, degenerate quads included.
+    #[test]
+    fn repair_quality_is_the_composed_metrics_bit_for_bit() {
+        let mut x = 987654321u64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let composed = |p: &[[f64; 3]; 4], r: [f64; 3], metric: RepairMetric| match metric {
+            RepairMetric::Reference => {
+                scaled_jacobian_against(p, r).min(quad_min_scaled_jacobian(p))
+            }
+            RepairMetric::OwnNormal => {
+                let mut nrm = [0.0; 3];
+                for i in 0..4 {
+                    nrm = add(nrm, cross(p[i], p[(i + 1) % 4]));
+                }
+                let agree = dot(nrm, r) / norm(nrm).max(f64::MIN_POSITIVE);
+                quad_min_scaled_jacobian(p).min(agree)
+            }
+        };
+        for k in 0..2000 {
+            let mut p = [[0.0; 3]; 4];
+            for c in &mut p {
+                *c = [rnd(), rnd(), 0.2 * rnd()];
+            }
+            // Degenerate ones: a repeated corner, all corners on a line, no reference normal.
+            match k % 7 {
+                0 => p[2] = p[1],
+                1 => {
+                    for (i, c) in p.iter_mut().enumerate() {
+                        *c = [i as f64, 2.0 * i as f64, 0.0];
+                    }
+                }
+                _ => {}
+            }
+            let r = if k % 5 == 0 {
+                [0.0; 3]
+            } else {
+                let r = [rnd(), rnd(), 1.0];
+                scale(r, 1.0 / norm(r))
+            };
+            for metric in [RepairMetric::Reference, RepairMetric::OwnNormal] {
+                let (a, b) = (repair_quality(&p, r, metric), composed(&p, r, metric));
+                assert_eq!(a.to_bits(), b.to_bits(), "quad {k} {metric:?}: {a} vs {b}");
+            }
+        }
     }
 }
