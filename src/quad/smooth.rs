@@ -371,15 +371,13 @@ impl<'a> Repair<'a> {
             .iter()
             .map(|&f| surface.face_vertices(f).map(|v| v.0))
             .collect();
-        let (bvh, normals) = rayon::join(
-            || Bvh::new(surface.positions(), &faces),
-            || -> Vec<[f64; 3]> {
-                face_ids
-                    .par_iter()
-                    .map(|&f| surface.face_normal(f))
-                    .collect()
-            },
-        );
+        // One after the other: the tree's build scratch and the normals are large on large
+        // meshes (peak memory).
+        let bvh = Bvh::new(surface.positions(), &faces);
+        let normals: Vec<[f64; 3]> = face_ids
+            .par_iter()
+            .map(|&f| surface.face_normal(f))
+            .collect();
         let n = quads.positions.len();
         let (nbrs, around) = adjacency(quads);
         // Reference normal of every quad: the surface normals at its corners, summed.
