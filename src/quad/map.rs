@@ -56,30 +56,47 @@ fn side_masks(rect: &ChartRect) -> IdHashMap<u32, u8> {
 /// Splits every interior edge of a chart whose two ends lie on one straight side of the
 /// chart's rectangle (the condition for the Tutte map to be a bijection).
 pub fn prepare(layout: &Layout, sides: &SideLayout) -> Result<Prepared, QuadError> {
-    let mut mesh = layout.mesh.clone();
-    let mut chart_of_face = layout.chart_of_face.clone();
-    let mut faces: Vec<Vec<FaceId>> = layout.charts.iter().map(|c| c.faces.clone()).collect();
-    let mut todo: Vec<(u32, VertexId, VertexId)> = Vec::new();
-    for (ci, rect) in sides.charts.iter().enumerate() {
-        let mask = side_masks(rect);
-        for &f in &faces[ci] {
-            for h in mesh.face_halfedges(f) {
-                let t = mesh.twin(h);
-                if !t.is_valid() || t.0 < h.0 {
-                    continue;
-                }
-                if chart_of_face.get(mesh.face(t).idx()) != Some(&rect.chart) {
-                    continue; // a chart boundary edge
-                }
-                let (a, b) = (mesh.from(h), mesh.to(h));
-                if let (Some(ma), Some(mb)) = (mask.get(&a.0), mask.get(&b.0))
-                    && ma & mb != 0
-                {
-                    todo.push((ci as u32, a, b));
-                }
-            }
-        }
-    }
+    // The edges to split, chart by chart side by side (in chart order), beside the copies.
+    let m = &layout.mesh;
+    let ((mut mesh, mut chart_of_face, mut faces), per_chart) = rayon::join(
+        || {
+            let faces: Vec<Vec<FaceId>> = layout.charts.iter().map(|c| c.faces.clone()).collect();
+            (m.clone(), layout.chart_of_face.clone(), faces)
+        },
+        || -> Vec<Vec<(u32, VertexId, VertexId)>> {
+            sides
+                .charts
+                .par_iter()
+                .enumerate()
+                .map(|(ci, rect)| {
+                    let mask = side_masks(rect);
+                    let mut todo = Vec::new();
+                    let Some(chart) = layout.charts.get(ci) else {
+                        return todo;
+                    };
+                    for &f in &chart.faces {
+                        for h in m.face_halfedges(f) {
+                            let t = m.twin(h);
+                            if !t.is_valid() || t.0 < h.0 {
+                                continue;
+                            }
+                            if layout.chart_of_face.get(m.face(t).idx()) != Some(&rect.chart) {
+                                continue; // a chart boundary edge
+                            }
+                            let (a, b) = (m.from(h), m.to(h));
+                            if let (Some(ma), Some(mb)) = (mask.get(&a.0), mask.get(&b.0))
+                                && ma & mb != 0
+                            {
+                                todo.push((ci as u32, a, b));
+                            }
+                        }
+                    }
+                    todo
+                })
+                .collect()
+        },
+    );
+    let todo: Vec<(u32, VertexId, VertexId)> = per_chart.into_iter().flatten().collect();
     let split_edges = todo.len();
     for (ci, a, b) in todo {
         let h = mesh
