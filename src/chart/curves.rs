@@ -24,6 +24,8 @@ pub struct Curves {
     /// Names this state of the curves: a fresh number (unique in the process) after every
     /// change, kept by clones, so equal states ⇔ the same chains ([`Curves::state`]).
     state: u64,
+    /// Every state these curves have been in, in order (the last is `state`).
+    history: Vec<u64>,
 }
 
 /// Where [`Curves`] states are numbered from.
@@ -58,11 +60,31 @@ pub enum CurveKind {
 impl Curves {
     /// Starts tracking at the current state of `mesh` (earlier splits are ignored).
     pub fn new(mesh: &TriMesh) -> Self {
+        let state = fresh_state();
         Self {
             synced: mesh.edge_split_log().len(),
-            state: fresh_state(),
+            state,
+            history: vec![state],
             ..Default::default()
         }
+    }
+
+    /// A new state after a change.
+    fn changed(&mut self) {
+        self.state = fresh_state();
+        self.history.push(self.state);
+    }
+
+    /// Whether these curves were once in state `s` (then they are that state's curves with
+    /// chains added since and the edge splits of the split log from [`Curves::synced`] of
+    /// then to now replayed: [`Curves::add`] and [`Curves::sync`] are the only changes).
+    pub fn descends_from(&self, s: u64) -> bool {
+        self.history.contains(&s)
+    }
+
+    /// How far the mesh's edge split log has been replayed.
+    pub fn synced(&self) -> usize {
+        self.synced
     }
 
     /// A number naming the curves' current state: two `Curves` (this one at two times, or
@@ -89,7 +111,7 @@ impl Curves {
             closed,
             kind,
         });
-        self.state = fresh_state();
+        self.changed();
         id
     }
 
@@ -97,6 +119,7 @@ impl Curves {
     /// `a–m–b` in its chain and in the edge set.
     pub fn sync(&mut self, mesh: &TriMesh) {
         let log = mesh.edge_split_log();
+        let mut changed = false;
         for &[a, b, m] in &log[self.synced.min(log.len())..] {
             let Some(id) = self.edges.remove(&key(a, b)) else {
                 continue;
@@ -115,9 +138,12 @@ impl Curves {
             if let Some(i) = m_pos {
                 ch.vertices.insert(i + 1, m);
             }
-            self.state = fresh_state();
+            changed = true;
         }
         self.synced = log.len();
+        if changed {
+            self.changed();
+        }
     }
 
     /// For every half-edge of `mesh`, whether its edge is a cut edge: marked from the curves'

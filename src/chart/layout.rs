@@ -204,8 +204,15 @@ struct Builder {
 struct BarrierCache {
     /// [`Curves::state`] of the curves the options were made from.
     state: u64,
+    /// Their number of chains and [`Curves::synced`].
+    chains: usize,
+    synced: usize,
     options: FlowOptions,
 }
+
+/// Grown barrier sets checked against a rebuild (the library's tests).
+#[cfg(test)]
+static GROWN_CHECKED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// A state of a [`Builder`] to return to ([`Builder::mark`]): the mesh's mark (its edits
 /// since are undone, not copied) and a copy of the curves, small beside the mesh. The rest
@@ -298,9 +305,53 @@ impl Builder {
             .as_ref()
             .filter(|c| c.state == self.curves.state())
             .cloned();
-        match cached {
-            Some(c) => c,
-            None => {
+        if let Some(c) = cached {
+            return c;
+        }
+        // Curves that grew from the cached ones (chains added, splits replayed): the same
+        // changes made to the cached sets.
+        let older = self
+            .barrier_cache
+            .borrow()
+            .as_ref()
+            .filter(|c| {
+                self.curves.descends_from(c.state)
+                    && c.chains <= self.curves.chains.len()
+                    && c.synced <= self.curves.synced()
+            })
+            .is_some();
+        let taken = if older {
+            self.barrier_cache.borrow_mut().take()
+        } else {
+            None
+        };
+        if let Some(rc) = taken {
+            let mut c = Rc::try_unwrap(rc).unwrap_or_else(|rc| BarrierCache {
+                state: rc.state,
+                chains: rc.chains,
+                synced: rc.synced,
+                options: rc.options.clone(),
+            });
+            self.grow_barriers(&mut c);
+            // In the library's own tests every grown set is checked against a rebuild.
+            #[cfg(test)]
+            {
+                let fresh = self.build_barriers();
+                assert!(
+                    fresh.barrier_edges == c.options.barrier_edges
+                        && fresh.barrier_vertices == c.options.barrier_vertices
+                        && fresh.no_along == c.options.no_along
+                        && fresh.cross_once == c.options.cross_once,
+                    "grown barriers differ from rebuilt ones"
+                );
+                GROWN_CHECKED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            let c = Rc::new(c);
+            *self.barrier_cache.borrow_mut() = Some(Rc::clone(&c));
+            return c;
+        }
+        {
+            {
                 let mut options = self.build_barriers();
                 // Room for [`Builder::barriers_from`]'s contour, so that adding it to a
                 // clone does not rehash the whole table.
@@ -315,12 +366,43 @@ impl Builder {
                 options.barrier_edges.reserve(longest);
                 let c = Rc::new(BarrierCache {
                     state: self.curves.state(),
+                    chains: self.curves.chains.len(),
+                    synced: self.curves.synced(),
                     options,
                 });
                 *self.barrier_cache.borrow_mut() = Some(Rc::clone(&c));
                 c
             }
         }
+    }
+
+    /// Brings barriers made from an earlier state of the curves (`c`) up to their current
+    /// state: the edge splits replayed since split the sets' edges the same way (a split flow
+    /// edge's new vertex is a barrier; a split contour edge's is on its contour), and the
+    /// chains added since are added as [`Builder::build_barriers`] adds every chain. The sets
+    /// then hold what a rebuild would put in them.
+    fn grow_barriers(&self, c: &mut BarrierCache) {
+        let o = &mut c.options;
+        let log = self.mesh.edge_split_log();
+        let end = self.curves.synced().min(log.len());
+        for &[a, b, m] in log.get(c.synced..end).unwrap_or(&[]) {
+            if o.barrier_edges.remove(a, b) {
+                o.barrier_edges.insert(a, m);
+                o.barrier_edges.insert(m, b);
+                o.barrier_vertices.insert(m);
+            } else if o.no_along.remove(a, b) {
+                o.no_along.insert(a, m);
+                o.no_along.insert(m, b);
+                o.cross_once.split_edge(a, b, m);
+            }
+        }
+        let n0 = self.mesh.input_vertex_count();
+        for (id, ch) in self.curves.chains.iter().enumerate().skip(c.chains) {
+            add_chain_barriers(o, id as u32, ch, n0);
+        }
+        c.state = self.curves.state();
+        c.chains = self.curves.chains.len();
+        c.synced = self.curves.synced();
     }
 
     /// [`Builder::barriers`] with no exceptions, built from the curves.
@@ -341,33 +423,19 @@ impl Builder {
         o.barrier_edges.reserve(paths);
         o.no_along.reserve(contours);
         o.cross_once.reserve(contours);
-        for ch in &self.curves.chains {
-            if ch.kind == CurveKind::Flow || ch.kind == CurveKind::Spoke {
-                for w in ch.vertices.windows(2) {
-                    o.barrier_edges.insert(w[0], w[1]);
-                }
-                for &v in &ch.vertices {
-                    o.barrier_vertices.insert(v);
-                }
+        let n0 = self.mesh.input_vertex_count();
+        let is_contour = |ch: &super::curves::Chain| matches!(ch.kind, CurveKind::Contour(_));
+        for (id, ch) in self.curves.chains.iter().enumerate() {
+            if !is_contour(ch) {
+                add_chain_barriers(&mut o, id as u32, ch, n0);
             }
         }
         for &s in &self.saddles {
             o.barrier_vertices.insert(s);
         }
-        let n0 = self.mesh.input_vertex_count();
         for (id, ch) in self.curves.chains.iter().enumerate() {
-            if let CurveKind::Contour(_) = ch.kind {
-                // A path meets a contour at most once (one chart corner per crossing).
-                o.cross_once.insert_chain(id as u32, &ch.vertices, true);
-                let n = ch.vertices.len();
-                for i in 0..n {
-                    o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
-                    // Input vertices snapped onto a contour are a little off its level: paths
-                    // neither cross nor end there (their links may lie on the wrong side).
-                    if ch.vertices[i].idx() < n0 {
-                        o.barrier_vertices.insert(ch.vertices[i]);
-                    }
-                }
+            if is_contour(ch) {
+                add_chain_barriers(&mut o, id as u32, ch, n0);
             }
         }
         o
@@ -2152,6 +2220,35 @@ fn rhombus(
     Ok((corners, ends))
 }
 
+/// Adds chain `id` to the barriers `o` as [`Builder::build_barriers`] does (`n0`: the input
+/// vertex count): a flow path's or spoke's edges and vertices are barriers; a contour is
+/// crossed at most once, not run along, and its input vertices are barriers.
+fn add_chain_barriers(o: &mut FlowOptions, id: u32, ch: &super::curves::Chain, n0: usize) {
+    match ch.kind {
+        CurveKind::Flow | CurveKind::Spoke => {
+            for w in ch.vertices.windows(2) {
+                o.barrier_edges.insert(w[0], w[1]);
+            }
+            for &v in &ch.vertices {
+                o.barrier_vertices.insert(v);
+            }
+        }
+        CurveKind::Contour(_) => {
+            // A path meets a contour at most once (one chart corner per crossing).
+            o.cross_once.insert_chain(id, &ch.vertices, true);
+            let n = ch.vertices.len();
+            for i in 0..n {
+                o.no_along.insert(ch.vertices[i], ch.vertices[(i + 1) % n]);
+                // Input vertices snapped onto a contour are a little off its level: paths
+                // neither cross nor end there (their links may lie on the wrong side).
+                if ch.vertices[i].idx() < n0 {
+                    o.barrier_vertices.insert(ch.vertices[i]);
+                }
+            }
+        }
+    }
+}
+
 /// Adds every contour of `curves` through `x` to the barriers `o` (all its edges, all its
 /// vertices but `x`: see [`Builder::barriers_from`]).
 fn wall_contours_through(o: &mut FlowOptions, curves: &Curves, x: VertexId) {
@@ -2930,6 +3027,18 @@ fn debug_sliver(mesh: &TriMesh, curves: &Curves, f: FaceId) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Barriers grown from an earlier state of the curves hold what a rebuild would (checked
+    /// inside `Builder::barrier_base` in test builds): the demo cactus's layout grows them.
+    #[test]
+    fn grown_barriers_are_the_rebuilt_ones() {
+        let (mesh, _) = TriMesh::from_soup(&crate::mesh::implicit::cactus()).expect("cactus");
+        let before = GROWN_CHECKED.load(std::sync::atomic::Ordering::Relaxed);
+        let topo = crate::pipeline::topology(&mesh, &Default::default()).expect("topology");
+        let layout = build_layout(&mesh, &topo, &Default::default()).expect("layout");
+        assert!(!layout.charts.is_empty());
+        assert!(GROWN_CHECKED.load(std::sync::atomic::Ordering::Relaxed) > before);
+    }
 
     fn keys(s: &str) -> Vec<String> {
         s.split(' ').map(String::from).collect()

@@ -466,6 +466,26 @@ impl CrossOnce {
         }
     }
 
+    /// Follows the split of edge `a–b` at the new vertex `m`: if `a–b` is an edge of a curve,
+    /// `a–m` and `m–b` are, and `m` is on it (what [`CrossOnce::insert_chain`] of the split
+    /// chain would give). Returns whether it was.
+    pub fn split_edge(&mut self, a: VertexId, b: VertexId, m: VertexId) -> bool {
+        let Some(id) = self.edges.remove(&edge_key(a, b)) else {
+            return false;
+        };
+        self.edges.insert(edge_key(a, m), id);
+        self.edges.insert(edge_key(m, b), id);
+        if m.idx() >= self.vertices.len() {
+            self.vertices.resize(m.idx() + 1, NO_CURVE);
+        }
+        let slot = &mut self.vertices[m.idx()];
+        if *slot == NO_CURVE {
+            *slot = id;
+            self.on_curves += 1;
+        }
+        true
+    }
+
     /// Whether no curve was added.
     pub fn is_empty(&self) -> bool {
         self.on_curves == 0
