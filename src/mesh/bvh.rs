@@ -710,13 +710,8 @@ mod tests {
             .iter()
             .map(|t| t.map(|i| s.positions[i as usize]))
             .collect();
-        let mut x = 12345u64;
-        let mut rnd = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
-        };
+        let mut unit = crate::mesh::tests::uniform(12345);
+        let mut rnd = || unit() * 4.0 - 2.0;
         for _ in 0..300 {
             let p = [rnd(), rnd(), rnd()];
             let c = bvh.closest(p).unwrap();

@@ -323,6 +323,18 @@ fn messages_name_counts_and_elements() {
 
 /// The faces of `m` whose corners all lie above height `z`, with their vertices renumbered in
 /// order of first use: `(positions, triangles)` of a sub-mesh (a disk for a sphere's cap).
+/// A reproducible stream of numbers uniform in `[0, 1)` from `seed` (xorshift64), for tests
+/// that sample points or shapes.
+pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed;
+    move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 pub(crate) fn faces_above(m: &TriMesh, z: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     let mut new_id = vec![u32::MAX; m.vertex_count()];
     let mut pos = Vec::new();

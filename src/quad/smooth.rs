@@ -707,13 +707,8 @@ mod tests {
     /// The fused quality is the composed one bit for bit, degenerate quads included.
     #[test]
     fn repair_quality_is_the_composed_metrics_bit_for_bit() {
-        let mut x = 987654321u64;
-        let mut rnd = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut unit = crate::mesh::tests::uniform(987654321);
+        let mut rnd = || unit() * 2.0 - 1.0;
         let composed = |p: &[[f64; 3]; 4], r: [f64; 3], metric: RepairMetric| match metric {
             RepairMetric::Reference => {
                 scaled_jacobian_against(p, r).min(quad_min_scaled_jacobian(p))
