@@ -75,10 +75,13 @@ fn complete(name: &str, bytes: &[u8], reference: &[u8]) -> bool {
             let (a, b) = (dir.join("a.obj"), dir.join("b.obj"));
             std::fs::write(&a, bytes).unwrap();
             std::fs::write(&b, reference).unwrap();
-            match (quad_check::read_quad_obj(&a), quad_check::read_quad_obj(&b)) {
+            let same = match (quad_check::read_quad_obj(&a), quad_check::read_quad_obj(&b)) {
                 (Ok(x), Ok(y)) => x.v.len() == y.v.len() && x.f.len() == y.f.len(),
                 _ => false,
-            }
+            };
+            // The scratch folder is the test's own: leave nothing behind in the temp dir.
+            let _ = std::fs::remove_dir_all(&dir);
+            same
         }
         _ => match (
             topchart::io::read_ply(bytes),

@@ -431,12 +431,133 @@ impl Bvh {
         if self.tris.is_empty() {
             return None;
         }
-        let (slot, point, d2) = self.search(p, usize::MAX, [0.0; 3], bound_squared);
+        let (slot, point, d2) = self.search::<false>(p, usize::MAX, [0.0; 3], bound_squared);
         let &t = self.order.get(slot)?;
         Some(Closest {
             triangle: t as usize,
             point,
             distance_squared: d2,
+        })
+    }
+
+    /// [`Bvh::closest_below`], except that of triangles at exactly the same (smallest)
+    /// distance the one of lowest index is returned, whatever the traversal: the answer
+    /// [`Bvh::closest_below_in`] gives from a [`NearSet`] that covers the query.
+    pub fn closest_below_lowest(&self, p: [f64; 3], bound_squared: f64) -> Option<Closest> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let (slot, point, d2) = self.search::<true>(p, usize::MAX, [0.0; 3], bound_squared);
+        let &t = self.order.get(slot)?;
+        Some(Closest {
+            triangle: t as usize,
+            point,
+            distance_squared: d2,
+        })
+    }
+}
+
+/// The triangles of a [`Bvh`] near a point, gathered once ([`Bvh::near`]) for many
+/// closest-point checks of queries close to that point ([`Bvh::closest_below_in`]).
+#[derive(Clone, Debug, Default)]
+pub struct NearSet {
+    /// Centre of the ball the set covers.
+    centre: [f64; 3],
+    /// Radius of that ball.
+    radius: f64,
+    /// Leaf slot and bounding box of every triangle whose box meets the ball, by slot.
+    tris: Vec<(u32, [f64; 3], [f64; 3])>,
+}
+
+impl NearSet {
+    /// Whether every triangle closer than `sqrt(d2)` to `p` is in the set: that ball around
+    /// `p` lies inside the set's ball.
+    pub fn covers(&self, p: [f64; 3], d2: f64) -> bool {
+        let c = sub(p, self.centre);
+        dot(c, c).sqrt() + d2.sqrt() <= self.radius
+    }
+
+    /// Number of triangles in the set.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Whether the set holds no triangle.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+}
+
+impl Bvh {
+    /// Every triangle whose bounding box comes within `radius` of `centre`: where
+    /// [`NearSet::covers`] a query and bound, [`Bvh::closest_below_in`] answers as
+    /// [`Bvh::closest_below_lowest`] without the tree.
+    pub fn near(&self, centre: [f64; 3], radius: f64) -> NearSet {
+        let mut set = NearSet::default();
+        self.near_into(centre, radius, &mut set);
+        set
+    }
+
+    /// [`Bvh::near`] into `set` (its storage reused).
+    pub fn near_into(&self, centre: [f64; 3], radius: f64, set: &mut NearSet) {
+        set.centre = centre;
+        set.radius = radius;
+        set.tris.clear();
+        let r2 = radius * radius;
+        if self.tris.is_empty() || !(r2 >= 0.0) {
+            return;
+        }
+        let mut stack: Stack<u32> = Stack::new(0);
+        while let Some(ni) = stack.pop() {
+            let n = self.nodes[ni as usize];
+            if box_distance_squared(&n.lo, &n.hi, &centre) > r2 {
+                continue;
+            }
+            if n.count > 0 {
+                let start = n.start as usize;
+                for k in start..start + n.count as usize {
+                    let (lo, hi) = box_of(&self.tris[k]);
+                    if box_distance_squared(&lo, &hi, &centre) <= r2 {
+                        set.tris.push((k as u32, lo, hi));
+                    }
+                }
+            } else {
+                stack.push(n.start + 1);
+                stack.push(n.start);
+            }
+        }
+    }
+
+    /// [`Bvh::closest_below_lowest`] over the triangles of `set` only: the same answer
+    /// whenever `set.covers(p, bound_squared)`.
+    pub fn closest_below_in(
+        &self,
+        set: &NearSet,
+        p: [f64; 3],
+        bound_squared: f64,
+    ) -> Option<Closest> {
+        // (index, point) of the best so far.
+        let mut best: Option<(u32, [f64; 3])> = None;
+        let mut best_d2 = bound_squared;
+        for &(slot, lo, hi) in &set.tris {
+            let b = box_distance_squared(&lo, &hi, &p);
+            if b > best_d2 || (b == best_d2 && best.is_none()) {
+                continue;
+            }
+            let q = closest_point_on_triangle(p, &self.tris[slot as usize]);
+            let d = sub(q, p);
+            let d2 = dot(d, d);
+            let t = self.order[slot as usize];
+            if d2 < best_d2 || (d2 == best_d2 && best.is_some_and(|(b, _)| t < b)) {
+                best = Some((t, q));
+                best_d2 = d2;
+            }
+        }
+        let (t, point) = best?;
+        Some(Closest {
+            triangle: t as usize,
+            point,
+            distance_squared: best_d2,
         })
     }
 }
@@ -472,8 +593,10 @@ impl Bvh {
     }
 
     /// The tree search from a best-so-far (leaf slot, point, squared distance; slot
-    /// `usize::MAX` for none): the best of it and every triangle strictly closer.
-    fn search(
+    /// `usize::MAX` for none): the best of it and every triangle strictly closer. With
+    /// `LOWEST`, of triangles as close as the best found the one of lowest index wins (the
+    /// search then also opens boxes exactly as far as the best).
+    fn search<const LOWEST: bool>(
         &self,
         p: [f64; 3],
         mut best_slot: usize,
@@ -482,7 +605,7 @@ impl Bvh {
     ) -> (usize, [f64; 3], f64) {
         let mut stack: Stack<(u32, f64)> = Stack::new((0, 0.0));
         while let Some((ni, dmin)) = stack.pop() {
-            if dmin >= best_d2 {
+            if dmin > best_d2 || (dmin == best_d2 && !(LOWEST && best_slot != usize::MAX)) {
                 continue;
             }
             let n = self.nodes[ni as usize];
@@ -493,7 +616,12 @@ impl Bvh {
                     let q = closest_point_on_triangle(p, t);
                     let d = sub(q, p);
                     let d2 = dot(d, d);
-                    if d2 < best_d2 {
+                    if d2 < best_d2
+                        || (LOWEST
+                            && d2 == best_d2
+                            && best_slot != usize::MAX
+                            && self.order[start + k] < self.order[best_slot])
+                    {
                         best_slot = start + k;
                         best_point = q;
                         best_d2 = d2;
@@ -738,5 +866,93 @@ mod tests {
             assert!(bvh.any_within(p, d * 1.0001 + 1e-12));
             assert!(!bvh.any_within(p, d * 0.9999));
         }
+    }
+
+    /// Brute force: the lowest-index triangle among those strictly below `bound` at the
+    /// smallest distance.
+    fn brute_lowest(p: [f64; 3], tris: &[[[f64; 3]; 3]], bound: f64) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, t) in tris.iter().enumerate() {
+            let d = sub(closest_point_on_triangle(p, t), p);
+            let d2 = dot(d, d);
+            if d2 < best.map_or(bound, |b| b.1) {
+                best = Some((i, d2));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn near_sets_answer_as_the_tree_with_the_lowest_index_on_ties() {
+        let s = crate::mesh::shapes::icosphere(3);
+        let tris: Vec<[u32; 3]> = s.triangles.clone();
+        let bvh = Bvh::new(&s.positions, &tris);
+        let all: Vec<[[f64; 3]; 3]> = tris
+            .iter()
+            .map(|t| t.map(|i| s.positions[i as usize]))
+            .collect();
+        let mut unit = crate::mesh::tests::uniform(24680);
+        let mut covered = 0;
+        for k in 0..400 {
+            // A centre near the sphere, queries around it, bounds from tight to loose.
+            let c = [unit() * 2.4 - 1.2, unit() * 2.4 - 1.2, unit() * 2.4 - 1.2];
+            let set = bvh.near(c, 0.1 + 0.4 * unit());
+            for _ in 0..8 {
+                let p = [0, 1, 2].map(|i| c[i] + 0.3 * (unit() - 0.5));
+                let exact = bvh.closest(p).unwrap().distance_squared;
+                let bound = if k % 3 == 0 {
+                    f64::INFINITY
+                } else {
+                    exact * (1.0 + 3.0 * unit()) + 1e-12
+                };
+                let lowest = bvh.closest_below_lowest(p, bound);
+                // The lowest-index rule changes which triangle, never the distance.
+                let tree = bvh.closest_below(p, bound);
+                assert_eq!(
+                    lowest.map(|c| c.distance_squared),
+                    tree.map(|c| c.distance_squared)
+                );
+                assert_eq!(
+                    lowest.map(|c| (c.triangle, c.distance_squared)),
+                    brute_lowest(p, &all, bound)
+                );
+                if set.covers(p, bound) {
+                    covered += 1;
+                    assert_eq!(bvh.closest_below_in(&set, p, bound), lowest, "query {k}");
+                }
+            }
+        }
+        assert!(covered > 200, "only {covered} queries covered");
+        // Ties: straight out from a vertex, every face around it is equally near (its closest
+        // point is the vertex itself); the lowest index wins, in the tree and in a set.
+        let v = 7usize;
+        let out = [0, 1, 2].map(|i| s.positions[v][i] * 1.05);
+        let around: Vec<usize> = (0..tris.len())
+            .filter(|&t| tris[t].contains(&(v as u32)))
+            .collect();
+        assert!(around.len() >= 5);
+        let lowest = bvh.closest_below_lowest(out, f64::INFINITY).unwrap();
+        assert_eq!(lowest.triangle, around[0]);
+        assert_eq!(lowest.point, s.positions[v]);
+        let set = bvh.near(s.positions[v], 0.5);
+        assert!(set.covers(out, lowest.distance_squared * 1.01));
+        assert_eq!(
+            bvh.closest_below_in(&set, out, lowest.distance_squared * 1.01)
+                .unwrap()
+                .triangle,
+            around[0]
+        );
+        // Nothing strictly below the smallest distance, and an empty set finds nothing.
+        assert!(
+            bvh.closest_below_lowest(out, lowest.distance_squared)
+                .is_none()
+        );
+        assert!(
+            bvh.closest_below_in(&set, out, lowest.distance_squared)
+                .is_none()
+        );
+        let empty = Bvh::new(&[], &[]);
+        assert!(empty.near([0.0; 3], 1.0).is_empty());
+        assert!(empty.closest_below_lowest([0.0; 3], 1.0).is_none());
     }
 }

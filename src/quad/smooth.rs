@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use crate::mesh::bvh::Bvh;
+use crate::mesh::bvh::{Bvh, NearSet};
 use crate::mesh::descend::closest_by_descent;
 use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
 use crate::mesh::{FaceId, TriMesh};
@@ -189,6 +189,12 @@ pub const UNTANGLE_SWEEPS: usize = 20;
 /// time).
 pub const DESCENT_TRUST: f64 = 0.01;
 
+/// Where the descent's closest point of a repair candidate needs checking, the triangles
+/// within this many steps `h` of the vertex's current position are gathered once from the
+/// tree and checked instead of the tree, for every candidate whose open ball they cover
+/// (the candidates of one position lie a step `h` from it; the results are the tree's).
+pub const NEAR_STEPS: f64 = 1.8;
+
 /// What [`untangle`] maximizes per quad.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RepairMetric {
@@ -322,6 +328,9 @@ struct Repair<'a> {
     /// Surface normals at the corners of every quad (in a chart near a poor quad), summed.
     reference: Vec<[f64; 3]>,
     origin: Vec<[f64; 3]>,
+    /// The closest triangle of every vertex (of a quad in a chart near a poor one) where
+    /// the chart map put it.
+    closest_of: Vec<Option<usize>>,
     reach: Vec<f64>,
 }
 
@@ -447,6 +456,7 @@ impl<'a> Repair<'a> {
             around,
             reference,
             origin,
+            closest_of,
             reach,
         })
     }
@@ -464,6 +474,7 @@ impl<'a> Repair<'a> {
             around,
             reference,
             origin,
+            closest_of,
             reach,
         } = self;
         let quad_sj = |pos: &[[f64; 3]], qi: u32| {
@@ -519,6 +530,14 @@ impl<'a> Repair<'a> {
         // A vertex whose search failed stays settled until a vertex of its quads moves: the
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
+        let mut near = NearSet::default();
+        // Every vertex's closest triangle where the chart map put it, and later where the
+        // repair last looked it up.
+        let mut closest_at: Vec<Option<([f64; 3], usize)>> = origin
+            .iter()
+            .zip(closest_of)
+            .map(|(&p, t)| t.map(|t| (p, t)))
+            .collect();
         for _ in 0..UNTANGLE_SWEEPS {
             // The non-corner vertices of poor quads, ascending.
             let bad: Vec<usize> = {
@@ -578,10 +597,18 @@ impl<'a> Repair<'a> {
                     settled[v] = true;
                     continue;
                 }
-                let Some(here) = bvh.closest(p) else {
-                    return moved_count;
+                // The closest triangle of `p` (the tree's answer, kept per position).
+                let here = match closest_at[v] {
+                    Some((at, t)) if at == p => t,
+                    _ => {
+                        let Some(c) = bvh.closest(p) else {
+                            return moved_count;
+                        };
+                        closest_at[v] = Some((p, c.triangle));
+                        c.triangle
+                    }
                 };
-                let nrm = normals[here.triangle];
+                let nrm = normals[here];
                 // Tangent basis.
                 let a = if nrm[0].abs() < 0.9 {
                     [1.0, 0.0, 0.0]
@@ -608,10 +635,12 @@ impl<'a> Repair<'a> {
                 // Candidates lie within a few steps of `cur`: their closest points are found
                 // by descent over the surface from its face (a few point-triangle tests, on
                 // the sheet `v` lies on).
-                let Some(&start_face) = face_ids.get(here.triangle) else {
+                let Some(&start_face) = face_ids.get(here) else {
                     return moved_count;
                 };
                 let mut cur_tri = start_face;
+                // The triangles near `cur`, once a check needs them (see `NEAR_STEPS`).
+                let mut near_fresh = false;
                 let mut steps = 0;
                 while h > 0.01 * mean_edge && steps < UNTANGLE_STEPS {
                     steps += 1;
@@ -642,7 +671,23 @@ impl<'a> Repair<'a> {
                             } else {
                                 f64::INFINITY
                             };
-                            if let Some(g) = bvh.closest_below(cand, bound)
+                            // Inside the charts, the triangles near `cur` (gathered at the
+                            // first check from there) answer for the whole tree when they
+                            // cover the ball the descent's point leaves open.
+                            let found = if inside {
+                                if !near_fresh {
+                                    bvh.near_into(cur, NEAR_STEPS * h, &mut near);
+                                    near_fresh = true;
+                                }
+                                if near.covers(cand, bound) {
+                                    bvh.closest_below_in(&near, cand, bound)
+                                } else {
+                                    bvh.closest_below_lowest(cand, bound)
+                                }
+                            } else {
+                                bvh.closest_below_lowest(cand, bound)
+                            };
+                            if let Some(g) = found
                                 && let Some(&f) = face_ids.get(g.triangle)
                             {
                                 (q.point, q.face, q.distance_squared) =
@@ -665,6 +710,7 @@ impl<'a> Repair<'a> {
                         Some((q, t)) => {
                             cur = q;
                             cur_tri = t;
+                            near_fresh = false;
                             quads.positions[v] = q;
                             if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                                 break;
