@@ -97,11 +97,12 @@ fn remesh_every_good_mesh_passes_the_quad_checker() {
 /// could invert a good quad (kitten quad 5940: scaled Jacobian 0.998 before the repair,
 /// -0.131 after) to raise a worse one. One of the two repair sequences now never inverts a
 /// quad, and the result with the fewest inverted quads is kept: 3 and 1 (the aim is 0; these
-/// bounds catch a return of the old behaviour).
+/// bounds catch a return of the old behaviour). Since session 15 that sequence starts from
+/// the best result of the others rather than from the chart maps' grid: 3 and 0.
 #[test]
 fn repair_at_twice_the_default_density_leaves_few_inverted_quads() {
     let dir = tempdir("remesh-6000");
-    for (mesh, most) in [("twirl.off", 3), ("kitten.nf20k.off", 1)] {
+    for (mesh, most) in [("twirl.off", 3), ("kitten.nf20k.off", 0)] {
         let input = meshes_dir().join(mesh);
         let out = dir.join(mesh);
         let r = remesh(input.to_str().unwrap(), &out, &["--quads", "6000"]);

@@ -224,27 +224,30 @@ pub enum Acceptance {
 /// Jacobian (ties keep the earlier). Neither metric wins everywhere: the strict one refuses
 /// moves the other needs on gently curved parts, the other one can be too lenient where a
 /// quad spans a fold. Raising the smallest quality may invert a good quad to raise a worse
-/// one; when inverted quads are left, both sequences are run again from the chart maps' grid
-/// under [`Acceptance::FewerInverted`], which never does, and their results compete too (at
-/// 6000 quads twirl.off kept 13 inverted quads and kitten 11 without them; 3 and 1 with).
-/// Returns the number of vertices moved.
+/// one; when inverted quads are left, both sequences are run again from the best result so
+/// far under [`Acceptance::FewerInverted`], which never does, and their results compete too
+/// (at 6000 quads twirl.off kept 13 inverted quads and kitten 11 without them; 3 and 1 with,
+/// run from the chart maps' grid; from the best result instead, on the 39 runs of the 13 shared
+/// meshes at 3000, 6000 and 20000 quads, 12 inverted quads are left in all instead of 20,
+/// in 0.85 of the quad stages' time). Returns the number of vertices moved.
 pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
     let Some(ctx) = Repair::new(quads, surface, chart_faces) else {
         return 0;
     };
     let raw = quads.clone();
     // The two sequences are independent: run them side by side.
-    let sequence = |first: RepairMetric, second: RepairMetric, rule: Acceptance| {
-        let mut m = raw.clone();
+    let sequence = |start: &QuadMesh, first: RepairMetric, second: RepairMetric, rule| {
+        let mut m = start.clone();
         ctx.run(&mut m, first, rule);
         let one = m.clone();
         ctx.run(&mut m, second, rule);
         [one, m]
     };
-    let both = |rule: Acceptance| {
+    let both = |start: &QuadMesh, rule: Acceptance| {
+        use RepairMetric::{OwnNormal as Own, Reference as Ref};
         let (a, b) = rayon::join(
-            || sequence(RepairMetric::Reference, RepairMetric::OwnNormal, rule),
-            || sequence(RepairMetric::OwnNormal, RepairMetric::Reference, rule),
+            || sequence(start, Ref, Own, rule),
+            || sequence(start, Own, Ref, rule),
         );
         a.into_iter().chain(b)
     };
@@ -258,9 +261,12 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
             *best = Some((key, m));
         }
     };
-    both(Acceptance::RaiseSmallest).for_each(|m| keep_best(&mut best, m));
-    if best.as_ref().is_some_and(|((inv, _), _)| *inv > 0) {
-        both(Acceptance::FewerInverted).for_each(|m| keep_best(&mut best, m));
+    both(&raw, Acceptance::RaiseSmallest).for_each(|m| keep_best(&mut best, m));
+    if let Some(((inv, _), start)) = &best
+        && *inv > 0
+    {
+        let start = start.clone();
+        both(&start, Acceptance::FewerInverted).for_each(|m| keep_best(&mut best, m));
     }
     if let Some((_, m)) = best {
         *quads = m;
