@@ -494,18 +494,20 @@ impl Bvh {
     /// [`Bvh::closest_below_lowest`] without the tree.
     pub fn near(&self, centre: [f64; 3], radius: f64) -> NearSet {
         let mut set = NearSet::default();
-        self.near_into(centre, radius, &mut set);
+        self.near_into(centre, radius, usize::MAX, &mut set);
         set
     }
 
-    /// [`Bvh::near`] into `set` (its storage reused).
-    pub fn near_into(&self, centre: [f64; 3], radius: f64, set: &mut NearSet) {
+    /// [`Bvh::near`] into `set` (its storage reused), unless more than `most` triangles meet
+    /// the ball: then `false`, and the set covers no query (checking that many triangles
+    /// one by one would cost more than the tree).
+    pub fn near_into(&self, centre: [f64; 3], radius: f64, most: usize, set: &mut NearSet) -> bool {
         set.centre = centre;
         set.radius = radius;
         set.tris.clear();
         let r2 = radius * radius;
         if self.tris.is_empty() || !(r2 >= 0.0) {
-            return;
+            return true;
         }
         let mut stack: Stack<u32> = Stack::new(0);
         while let Some(ni) = stack.pop() {
@@ -518,6 +520,11 @@ impl Bvh {
                 for k in start..start + n.count as usize {
                     let (lo, hi) = box_of(&self.tris[k]);
                     if box_distance_squared(&lo, &hi, &centre) <= r2 {
+                        if set.tris.len() == most {
+                            set.tris.clear();
+                            set.radius = -1.0;
+                            return false;
+                        }
                         set.tris.push((k as u32, lo, hi));
                     }
                 }
@@ -526,6 +533,7 @@ impl Bvh {
                 stack.push(n.start);
             }
         }
+        true
     }
 
     /// [`Bvh::closest_below_lowest`] over the triangles of `set` only: the same answer
@@ -951,6 +959,12 @@ mod tests {
             bvh.closest_below_in(&set, out, lowest.distance_squared)
                 .is_none()
         );
+        // A set of more triangles than allowed is refused and then covers nothing.
+        let mut capped = NearSet::default();
+        assert!(bvh.near_into(s.positions[v], 0.5, set.len(), &mut capped));
+        assert_eq!(capped.len(), set.len());
+        assert!(!bvh.near_into(s.positions[v], 0.5, set.len() - 1, &mut capped));
+        assert!(capped.is_empty() && !capped.covers(s.positions[v], 0.0));
         let empty = Bvh::new(&[], &[]);
         assert!(empty.near([0.0; 3], 1.0).is_empty());
         assert!(empty.closest_below_lowest([0.0; 3], 1.0).is_none());

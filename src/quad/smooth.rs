@@ -195,6 +195,11 @@ pub const DESCENT_TRUST: f64 = 0.01;
 /// (the candidates of one position lie a step `h` from it; the results are the tree's).
 pub const NEAR_STEPS: f64 = 1.8;
 
+/// With more triangles than this near a position (a fine surface under coarse quads), its
+/// checks search the tree instead: one by one they cost more (horse.ply's quad stage 0.21 →
+/// 0.23 s without the limit; 48 slowed twirl's, 96 neither).
+pub const NEAR_MOST: usize = 96;
+
 /// What [`untangle`] maximizes per quad.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RepairMetric {
@@ -682,7 +687,7 @@ impl<'a> Repair<'a> {
                             // cover the ball the descent's point leaves open.
                             let found = if inside {
                                 if !near_fresh {
-                                    bvh.near_into(cur, NEAR_STEPS * h, &mut near);
+                                    bvh.near_into(cur, NEAR_STEPS * h, NEAR_MOST, &mut near);
                                     near_fresh = true;
                                 }
                                 if near.covers(cand, bound) {
