@@ -465,16 +465,20 @@ pub struct NearSet {
     centre: [f64; 3],
     /// Radius of that ball.
     radius: f64,
-    /// Leaf slot and bounding box of every triangle whose box meets the ball, by slot.
+    /// Leaf slot and bounding box of every triangle whose box meets the ball.
     tris: Vec<(u32, [f64; 3], [f64; 3])>,
 }
 
+/// Relative margin of [`NearSet::covers`].
+pub const NEAR_MARGIN: f64 = 1e-9;
+
 impl NearSet {
     /// Whether every triangle closer than `sqrt(d2)` to `p` is in the set: that ball around
-    /// `p` lies inside the set's ball.
+    /// `p` lies inside the set's ball (with a relative margin of [`NEAR_MARGIN`] for the
+    /// rounding of the distances).
     pub fn covers(&self, p: [f64; 3], d2: f64) -> bool {
         let c = sub(p, self.centre);
-        dot(c, c).sqrt() + d2.sqrt() <= self.radius
+        (dot(c, c).sqrt() + d2.sqrt()) * (1.0 + NEAR_MARGIN) <= self.radius
     }
 
     /// Number of triangles in the set.
