@@ -549,12 +549,16 @@ impl<'a> Repair<'a> {
             .zip(closest_of)
             .map(|(&p, t)| t.map(|t| (p, t)))
             .collect();
+        // Every quad's quality, brought up to date around each vertex that moves.
+        let mut quality: Vec<f64> = (0..quads.quads.len() as u32)
+            .map(|qi| quad_sj(&quads.positions, qi))
+            .collect();
         for _ in 0..UNTANGLE_SWEEPS {
             // The non-corner vertices of poor quads, ascending.
             let bad: Vec<usize> = {
                 is_bad.fill(false);
                 for qi in 0..quads.quads.len() as u32 {
-                    if quad_sj(&quads.positions, qi) < GOOD_JACOBIAN {
+                    if quality[qi as usize] < GOOD_JACOBIAN {
                         for &v in &quads.quads[qi as usize] {
                             if quads.kind[v as usize] != VertexKind::Node {
                                 is_bad[v as usize] = true;
@@ -737,6 +741,9 @@ impl<'a> Repair<'a> {
                 if cur == p {
                     settled[v] = true;
                 } else {
+                    for &qi in &around[v] {
+                        quality[qi as usize] = quad_sj(&quads.positions, qi);
+                    }
                     for &qi in &around[v] {
                         for &w in &quads.quads[qi as usize] {
                             settled[w as usize] = false;
