@@ -428,26 +428,22 @@ impl Bvh {
     /// locally ([`crate::mesh::descend`]) against the whole set. The tighter the bound, the
     /// fewer boxes are opened.
     pub fn closest_below(&self, p: [f64; 3], bound_squared: f64) -> Option<Closest> {
-        if self.tris.is_empty() {
-            return None;
-        }
-        let (slot, point, d2) = self.search::<false>(p, usize::MAX, [0.0; 3], bound_squared);
-        let &t = self.order.get(slot)?;
-        Some(Closest {
-            triangle: t as usize,
-            point,
-            distance_squared: d2,
-        })
+        self.search_below::<false>(p, bound_squared)
     }
 
     /// [`Bvh::closest_below`], except that of triangles at exactly the same (smallest)
     /// distance the one of lowest index is returned, whatever the traversal: the answer
     /// [`Bvh::closest_below_in`] gives from a [`NearSet`] that covers the query.
     pub fn closest_below_lowest(&self, p: [f64; 3], bound_squared: f64) -> Option<Closest> {
+        self.search_below::<true>(p, bound_squared)
+    }
+
+    /// The tree search strictly below `bound_squared` (see [`Bvh::search`]) as a [`Closest`].
+    fn search_below<const LOWEST: bool>(&self, p: [f64; 3], bound_squared: f64) -> Option<Closest> {
         if self.tris.is_empty() {
             return None;
         }
-        let (slot, point, d2) = self.search::<true>(p, usize::MAX, [0.0; 3], bound_squared);
+        let (slot, point, d2) = self.search::<LOWEST>(p, usize::MAX, [0.0; 3], bound_squared);
         let &t = self.order.get(slot)?;
         Some(Closest {
             triangle: t as usize,
@@ -457,7 +453,7 @@ impl Bvh {
     }
 }
 
-/// The triangles of a [`Bvh`] near a point, gathered once ([`Bvh::near`]) for many
+/// The triangles of a [`Bvh`] near a point, gathered once ([`Bvh::near_into`]) for many
 /// closest-point checks of queries close to that point ([`Bvh::closest_below_in`]).
 #[derive(Clone, Debug, Default)]
 pub struct NearSet {
@@ -493,18 +489,11 @@ impl NearSet {
 }
 
 impl Bvh {
-    /// Every triangle whose bounding box comes within `radius` of `centre`: where
-    /// [`NearSet::covers`] a query and bound, [`Bvh::closest_below_in`] answers as
-    /// [`Bvh::closest_below_lowest`] without the tree.
-    pub fn near(&self, centre: [f64; 3], radius: f64) -> NearSet {
-        let mut set = NearSet::default();
-        self.near_into(centre, radius, usize::MAX, &mut set);
-        set
-    }
-
-    /// [`Bvh::near`] into `set` (its storage reused), unless more than `most` triangles meet
-    /// the ball: then `false`, and the set covers no query (checking that many triangles
-    /// one by one would cost more than the tree).
+    /// Gathers into `set` (its storage reused) every triangle whose bounding box comes within
+    /// `radius` of `centre`: where [`NearSet::covers`] a query and bound,
+    /// [`Bvh::closest_below_in`] answers as [`Bvh::closest_below_lowest`] without the tree.
+    /// Unless more than `most` triangles meet the ball: then `false`, and the set covers no
+    /// query (checking that many triangles one by one would cost more than the tree).
     pub fn near_into(&self, centre: [f64; 3], radius: f64, most: usize, set: &mut NearSet) -> bool {
         set.centre = centre;
         set.radius = radius;
@@ -761,12 +750,19 @@ mod tests {
     use super::*;
 
     fn brute(p: [f64; 3], tris: &[[[f64; 3]; 3]]) -> f64 {
-        tris.iter()
-            .map(|t| {
-                let q = closest_point_on_triangle(p, t);
-                dot(sub(q, p), sub(q, p))
-            })
-            .fold(f64::INFINITY, f64::min)
+        brute_lowest(p, tris, f64::INFINITY).map_or(f64::INFINITY, |b| b.1)
+    }
+
+    /// A level-3 icosphere, its tree and its triangles' corners.
+    fn icosphere_tree() -> (crate::mesh::TriangleSoup, Bvh, Vec<[[f64; 3]; 3]>) {
+        let s = crate::mesh::shapes::icosphere(3);
+        let bvh = Bvh::new(&s.positions, &s.triangles);
+        let all = s
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| s.positions[i as usize]))
+            .collect();
+        (s, bvh, all)
     }
 
     #[test]
@@ -843,13 +839,7 @@ mod tests {
 
     #[test]
     fn bvh_matches_brute_force() {
-        let s = crate::mesh::shapes::icosphere(3);
-        let tris: Vec<[u32; 3]> = s.triangles.clone();
-        let bvh = Bvh::new(&s.positions, &tris);
-        let all: Vec<[[f64; 3]; 3]> = tris
-            .iter()
-            .map(|t| t.map(|i| s.positions[i as usize]))
-            .collect();
+        let (_, bvh, all) = icosphere_tree();
         let mut unit = crate::mesh::tests::uniform(12345);
         let mut rnd = || unit() * 4.0 - 2.0;
         for _ in 0..300 {
@@ -896,19 +886,15 @@ mod tests {
 
     #[test]
     fn near_sets_answer_as_the_tree_with_the_lowest_index_on_ties() {
-        let s = crate::mesh::shapes::icosphere(3);
-        let tris: Vec<[u32; 3]> = s.triangles.clone();
-        let bvh = Bvh::new(&s.positions, &tris);
-        let all: Vec<[[f64; 3]; 3]> = tris
-            .iter()
-            .map(|t| t.map(|i| s.positions[i as usize]))
-            .collect();
+        let (s, bvh, all) = icosphere_tree();
+        let tris = &s.triangles;
         let mut unit = crate::mesh::tests::uniform(24680);
         let mut covered = 0;
         for k in 0..400 {
             // A centre near the sphere, queries around it, bounds from tight to loose.
             let c = [unit() * 2.4 - 1.2, unit() * 2.4 - 1.2, unit() * 2.4 - 1.2];
-            let set = bvh.near(c, 0.1 + 0.4 * unit());
+            let mut set = NearSet::default();
+            assert!(bvh.near_into(c, 0.1 + 0.4 * unit(), usize::MAX, &mut set));
             for _ in 0..8 {
                 let p = [0, 1, 2].map(|i| c[i] + 0.3 * (unit() - 0.5));
                 let exact = bvh.closest(p).unwrap().distance_squared;
@@ -946,7 +932,8 @@ mod tests {
         let lowest = bvh.closest_below_lowest(out, f64::INFINITY).unwrap();
         assert_eq!(lowest.triangle, around[0]);
         assert_eq!(lowest.point, s.positions[v]);
-        let set = bvh.near(s.positions[v], 0.5);
+        let mut set = NearSet::default();
+        assert!(bvh.near_into(s.positions[v], 0.5, usize::MAX, &mut set));
         assert!(set.covers(out, lowest.distance_squared * 1.01));
         assert_eq!(
             bvh.closest_below_in(&set, out, lowest.distance_squared * 1.01)
@@ -970,7 +957,7 @@ mod tests {
         assert!(!bvh.near_into(s.positions[v], 0.5, set.len() - 1, &mut capped));
         assert!(capped.is_empty() && !capped.covers(s.positions[v], 0.0));
         let empty = Bvh::new(&[], &[]);
-        assert!(empty.near([0.0; 3], 1.0).is_empty());
+        assert!(empty.near_into([0.0; 3], 1.0, 0, &mut capped) && capped.is_empty());
         assert!(empty.closest_below_lowest([0.0; 3], 1.0).is_none());
     }
 }

@@ -577,7 +577,8 @@ impl<'a> Repair<'a> {
                     continue;
                 }
                 let p = quads.positions[v];
-                local(&quads.positions, v, &mut best_q);
+                best_q.clear();
+                best_q.extend(around[v].iter().map(|&qi| quality[qi as usize]));
                 if best_q.iter().all(|&w| w >= GOOD_JACOBIAN) {
                     continue;
                 }
@@ -743,8 +744,6 @@ impl<'a> Repair<'a> {
                 } else {
                     for &qi in &around[v] {
                         quality[qi as usize] = quad_sj(&quads.positions, qi);
-                    }
-                    for &qi in &around[v] {
                         for &w in &quads.quads[qi as usize] {
                             settled[w as usize] = false;
                         }
