@@ -3,16 +3,18 @@
 //!
 //! This module knows nothing about meshes. It works on plain `n × n`
 //! symmetric matrices given by triplets and wraps [`faer`]'s supernodal /
-//! simplicial sparse Cholesky with an AMD fill-reducing ordering. All faer
+//! simplicial sparse Cholesky (supernodal from [`SUPERNODAL_MIN`] unknowns) with an AMD
+//! fill-reducing ordering. All faer
 //! calls run with [`faer::Par::Seq`]: callers parallelize at a higher level
 //! (e.g. independent solves of a shared [`Cholesky`] across rayon tasks;
 //! [`Cholesky`] and [`DirichletSolver`] are `Send + Sync`).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky,
-    supernodal,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, supernodal,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -801,6 +803,15 @@ impl Symbolic {
 
 /// The symbolic analysis of `a`'s pattern with the fill-reducing ordering `perm` (minimum
 /// degree when `None`); with the pattern kept when `keep`.
+/// Unknowns from which the supernodal factorization is used whatever faer's own rule (its
+/// flops per factor entry) would pick. Measured (quiet machine, AMD ordering, symbolic +
+/// numeric, best of 30): 5261 unknowns (cactus.off) simplicial 1.73 + 4.52 ms, supernodal
+/// 1.40 + 3.70; 10044 (rocker-arm.obj) 3.23 + 8.90 against 2.68 + 6.56; 14587
+/// (armadillo.obj) 5.98 + 23.04 against 3.91 + 12.97 — all three where faer picks the
+/// simplicial one; 2304 (torus.obj) 0.62 + 1.70 against 0.37 + 1.36; but 250 (bob_small.ply)
+/// 0.06 + 0.08 against 0.06 + 0.12 (the chart maps' systems are of that size).
+pub const SUPERNODAL_MIN: usize = 1500;
+
 fn symbolic_of(
     a: &SymmetricMatrix,
     perm: Option<&[usize]>,
@@ -826,7 +837,14 @@ fn symbolic_of(
             a.as_faer().symbolic(),
             Side::Lower,
             ordering,
-            Default::default(),
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: if n >= SUPERNODAL_MIN {
+                    SupernodalThreshold::FORCE_SUPERNODAL
+                } else {
+                    SupernodalThreshold::AUTO
+                },
+                ..Default::default()
+            },
         )
         .map_err(|e| SolverError::Internal(format!("{e:?}")))?,
         pattern: keep.then(|| (a.col_ptr.clone(), a.row_idx.clone())),
@@ -1686,6 +1704,55 @@ mod tests {
             }
         }
         e
+    }
+
+    /// From [`SUPERNODAL_MIN`] unknowns the factor is supernodal even where faer's rule picks
+    /// the simplicial one (a 2D grid's low fill), below it faer's rule decides; both solve.
+    #[test]
+    fn supernodal_from_supernodal_min_unknowns() {
+        let grid = |k: usize| {
+            let mut e = Vec::new();
+            for y in 0..k {
+                for x in 0..k {
+                    let i = y * k + x;
+                    if x + 1 < k {
+                        e.push((i, i + 1, 1.0 + 0.1 * ((i % 5) as f64)));
+                    }
+                    if y + 1 < k {
+                        e.push((i, i + k, 1.0));
+                    }
+                }
+            }
+            SymmetricMatrix::from_laplacian_edges(k * k, &e)
+                .expect("grid")
+                .add_diagonal(&vec![1e-2; k * k])
+                .expect("shift")
+        };
+        let supernodal = |c: &Cholesky| {
+            matches!(
+                c.symbolic.as_deref().map(|s| s.cholesky.raw()),
+                Some(SymbolicCholeskyRaw::Supernodal(_))
+            )
+        };
+        let small = grid(30);
+        let large = grid(40);
+        assert!(small.n() < SUPERNODAL_MIN && large.n() >= SUPERNODAL_MIN);
+        let mut kinds = Vec::new();
+        for a in [small, large] {
+            let chol = Cholesky::factor(&a).expect("factor");
+            kinds.push(supernodal(&chol));
+            let x: Vec<f64> = (0..a.n()).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+            let b = a.mul_vec(&x).expect("product");
+            let y = chol.solve(&b).expect("solve");
+            let err = x
+                .iter()
+                .zip(&y)
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-9, "n {}: error {err}", a.n());
+        }
+        // faer's own rule keeps the 900-unknown grid simplicial.
+        assert_eq!(kinds, [false, true]);
     }
 
     /// The block of the inverse from forward solves along elimination-tree paths is the
