@@ -15,6 +15,8 @@
 //! 8. [`render`]: software-rendered pictures of an output folder.
 //! 9. [`pipeline`]: the stages glued together and their output files.
 //!
+//! [`parallel`] (which thread runs the stages) is used by all of them.
+//!
 //! See `ARCHITECTURE.md` for the full picture.
 #![warn(missing_docs)]
 // `!(x > y)` is used on purpose: it is also true for NaN, which is what input checks want.
@@ -27,6 +29,7 @@ pub mod chart;
 pub mod field;
 pub mod io;
 pub mod mesh;
+pub mod parallel;
 pub mod pipeline;
 pub mod quad;
 pub mod render;

@@ -823,6 +823,12 @@ struct RemeshJob<'a> {
 /// The remesh pipeline (shared by `remesh` and `demo`): runs every stage, writes the files
 /// (and pictures) and returns the summary (what `--json` prints).
 fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
+    // On the pool as a whole, so the side-by-side steps between the stages fork from a
+    // worker too (see `topchart::parallel`).
+    topchart::parallel::on_pool(|| run_remesh_here(job))
+}
+
+fn run_remesh_here(job: &RemeshJob) -> Result<serde_json::Value, Error> {
     use topchart::chart::ChartKind;
     let t0 = std::time::Instant::now();
     let input = pipeline::load(job.mesh, job.largest_component)?;

@@ -253,6 +253,11 @@ pub fn resolve_extrema(mesh: &TriMesh, opts: &FieldOptions) -> FieldOptions {
 
 /// Computes field, critical points and Reeb graph.
 pub fn topology(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
+    crate::parallel::on_pool(|| topology_here(mesh, cfg))
+}
+
+/// [`topology`] on the calling thread.
+fn topology_here(mesh: &TriMesh, cfg: &FieldConfig) -> Result<Topology, Error> {
     let t0 = Instant::now();
     // The tips (sequential graph searches) on one core, the Laplacian and its fill-reducing
     // ordering (which do not depend on where the extrema go) on the other. Where the

@@ -680,6 +680,15 @@ pub fn build_layout(
     topo: &Topology,
     opts: &LayoutOptions,
 ) -> Result<Layout, LayoutError> {
+    crate::parallel::on_pool(|| build_layout_here(mesh, topo, opts))
+}
+
+/// [`build_layout`] on the calling thread.
+fn build_layout_here(
+    mesh: &TriMesh,
+    topo: &Topology,
+    opts: &LayoutOptions,
+) -> Result<Layout, LayoutError> {
     let t0 = std::time::Instant::now();
     // Saddles of multiplicity m > 1 are first unfolded into m simple ones (new vertices on
     // existing edges, so the first vertices stay the input's), flat Reeb arcs (critical points

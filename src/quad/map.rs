@@ -173,6 +173,10 @@ pub fn map_all(
         .charts
         .par_iter()
         .enumerate()
+        // One chart per task: chart sizes vary by orders of magnitude, and bigger chunks left
+        // one worker with most of the work when forked from the pool (kitten.nf20k.off's maps
+        // 33.5 ms instead of 25; one per task: 23).
+        .with_max_len(1)
         .map(|(ci, rect)| {
             let mut m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations)?;
             m.sample_interior(&prep.mesh, rect)?;

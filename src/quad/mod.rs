@@ -174,6 +174,11 @@ pub struct Quadrangulation {
 
 /// Turns a layout into a conforming quad mesh.
 pub fn quadrangulate(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulation, QuadError> {
+    crate::parallel::on_pool(|| quadrangulate_here(layout, opts))
+}
+
+/// [`quadrangulate`] on the calling thread.
+fn quadrangulate_here(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangulation, QuadError> {
     let t0 = Instant::now();
     let mut sides = SideLayout::new(layout)?;
     let (edge_length, target) = match opts.density {
