@@ -509,7 +509,14 @@ impl CrossOnce {
                 .copied()
                 .filter(|&c| c != NO_CURVE),
             SurfacePoint::Edge(h, _) => {
-                self.edges.get(&edge_key(mesh.from(h), mesh.to(h))).copied()
+                // A curve's edges join two of its vertices (slots are never cleared): most
+                // edges are ruled out by the table, without hashing.
+                let (a, b) = (mesh.from(h), mesh.to(h));
+                let on = |v: VertexId| self.vertices.get(v.idx()).is_some_and(|&c| c != NO_CURVE);
+                if !(on(a) && on(b)) {
+                    return None;
+                }
+                self.edges.get(&edge_key(a, b)).copied()
             }
             SurfacePoint::Face(..) => None,
         }
