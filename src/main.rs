@@ -823,15 +823,19 @@ struct RemeshJob<'a> {
 /// The remesh pipeline (shared by `remesh` and `demo`): runs every stage, writes the files
 /// (and pictures) and returns the summary (what `--json` prints).
 fn run_remesh(job: &RemeshJob) -> Result<serde_json::Value, Error> {
-    // On the pool as a whole, so the side-by-side steps between the stages fork from a
-    // worker too (see `topchart::parallel`).
-    topchart::parallel::on_pool(|| run_remesh_here(job))
-}
-
-fn run_remesh_here(job: &RemeshJob) -> Result<serde_json::Value, Error> {
-    use topchart::chart::ChartKind;
     let t0 = std::time::Instant::now();
     let input = pipeline::load(job.mesh, job.largest_component)?;
+    // The rest on the pool as a whole, so the side-by-side steps between the stages fork from
+    // a worker too (see `topchart::parallel`).
+    topchart::parallel::on_pool(|| run_remesh_here(job, input, t0))
+}
+
+fn run_remesh_here(
+    job: &RemeshJob,
+    input: pipeline::Input,
+    t0: std::time::Instant,
+) -> Result<serde_json::Value, Error> {
+    use topchart::chart::ChartKind;
     let load_s = t0.elapsed().as_secs_f64();
     let progress = Progress::new(job.progress && input.mesh.face_count() >= LARGE_FACES);
     progress.stage("field, critical points and Reeb graph");
