@@ -9,11 +9,13 @@
 //! [`crate::quad::quadrangulate`]) run their body on the pool with [`on_pool`], and so does
 //! the `remesh` command once its input is loaded (with the loading on a worker too, the peak
 //! on horse.ply subdivided to 3.1M vertices rose from 3.70 to 3.82 GB — the allocator's
-//! per-thread arenas, presumably; loaded on the calling thread, 3.63 GB). Measured on 2 cores (`bench --runs 7`, two runs each,
-//! interleaved): horse.ply's T-junction removal 61–62 → 55–56 ms and `t_tot` 0.210–0.212 →
-//! 0.203–0.204 s; rocker-arm.obj's whole remesh 0.116–0.122 → 0.113–0.114 s; on the 5K-vertex
-//! meshes the gain is within the runs' spread. The results are the same (the 16 reference
-//! runs' outputs byte for byte): only which thread runs what changes.
+//! per-thread arenas, presumably; loaded on the calling thread, 3.63 GB).
+//!
+//! Measured on 2 cores (`bench --runs 7`, two runs each, interleaved): horse.ply's T-junction
+//! removal 61–62 → 55–56 ms and `t_tot` 0.210–0.212 → 0.203–0.204 s; rocker-arm.obj's whole
+//! remesh 0.116–0.122 → 0.113–0.114 s; on the 5K-vertex meshes the gain is within the runs'
+//! spread. The results are the same (the 16 reference runs' outputs byte for byte): only which
+//! thread runs what changes.
 
 /// Runs `f` on a worker of rayon's global pool (at once when the caller is one already) and
 /// returns its result; the calling thread waits.

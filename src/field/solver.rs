@@ -801,17 +801,19 @@ impl Symbolic {
     }
 }
 
-/// The symbolic analysis of `a`'s pattern with the fill-reducing ordering `perm` (minimum
-/// degree when `None`); with the pattern kept when `keep`.
 /// Unknowns from which the supernodal factorization is used whatever faer's own rule (its
 /// flops per factor entry) would pick. Measured (quiet machine, AMD ordering, symbolic +
 /// numeric, best of 30): 5261 unknowns (cactus.off) simplicial 1.73 + 4.52 ms, supernodal
 /// 1.40 + 3.70; 10044 (rocker-arm.obj) 3.23 + 8.90 against 2.68 + 6.56; 14587
 /// (armadillo.obj) 5.98 + 23.04 against 3.91 + 12.97 — all three where faer picks the
 /// simplicial one; 2304 (torus.obj) 0.62 + 1.70 against 0.37 + 1.36; but 250 (bob_small.ply)
-/// 0.06 + 0.08 against 0.06 + 0.12 (the chart maps' systems are of that size).
+/// 0.06 + 0.08 against 0.06 + 0.12 (the chart maps' systems are of that size; from 400 or
+/// 800 unknowns instead, horse.ply's chart maps took 115–120 ms instead of 111).
 pub const SUPERNODAL_MIN: usize = 1500;
 
+/// The symbolic analysis of `a`'s pattern with the fill-reducing ordering `perm` (minimum
+/// degree when `None`); with the pattern kept when `keep`; supernodal from
+/// [`SUPERNODAL_MIN`] unknowns.
 fn symbolic_of(
     a: &SymmetricMatrix,
     perm: Option<&[usize]>,
