@@ -855,7 +855,7 @@ fn symbolic_of(
 
 /// The symbolic Cholesky analysis of a sparsity pattern, made before the matrix's values
 /// are known (a mesh Laplacian's pattern is its connectivity: analysed on one core while the
-/// weights are computed on the other); [`Cholesky::factor_analysed_unchecked`] factors a
+/// weights are computed on the other); `Cholesky::factor_analysed_unchecked` factors a
 /// matrix of exactly that pattern with it. Made by [`Cholesky::analyse`].
 #[derive(Clone, Debug)]
 pub struct Analysis(Arc<Symbolic>);
@@ -926,7 +926,7 @@ impl Cholesky {
     }
 
     /// The symbolic analysis of `pattern` (its values do not matter) with the fill-reducing
-    /// ordering `perm` (minimum degree when `None`), for [`Cholesky::factor_analysed_unchecked`].
+    /// ordering `perm` (minimum degree when `None`), for `Cholesky::factor_analysed_unchecked`.
     pub fn analyse(
         pattern: &SymmetricMatrix,
         perm: Option<&[usize]>,
@@ -1083,7 +1083,9 @@ impl Cholesky {
     /// Cheap singularity detection, one solve: `‖A‖ ‖A⁻¹ b‖ / ‖b‖` (a lower bound on
     /// `cond∞(A)`, exact for an M-matrix such as a Dirichlet Laplacian block, whose inverse
     /// is positive) above `1e14` → [`SolverError::NotPositiveDefinite`]. Every factorization
-    /// runs it, except [`DirichletSolver::solve_checked`]'s, which runs it beside the solve.
+    /// runs it, except the unchecked constructors' ([`DirichletSolver::with_full_ordering_unchecked`],
+    /// [`GroundedSolver::new_unchecked`](crate::field::grounded::GroundedSolver::new_unchecked)),
+    /// whose callers run it beside their first solve.
     pub(crate) fn check_condition(&self) -> Result<(), SolverError> {
         let b: Vec<f64> = (0..self.n).map(|i| 1.0 + 0.5 * hash_unit(i, 7)).collect();
         let x = self.solve(&b)?;
