@@ -1748,11 +1748,7 @@ mod tests {
             let x: Vec<f64> = (0..a.n()).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
             let b = a.mul_vec(&x).expect("product");
             let y = chol.solve(&b).expect("solve");
-            let err = x
-                .iter()
-                .zip(&y)
-                .map(|(u, v)| (u - v).abs())
-                .fold(0.0, f64::max);
+            let err = max_abs_diff(&x, &y);
             assert!(err < 1e-9, "n {}: error {err}", a.n());
         }
         // faer's own rule keeps the 900-unknown grid simplicial.
@@ -1809,6 +1805,13 @@ mod tests {
             assert!(chol.inverse_block(&[n]).is_err());
         }
         assert_eq!(kinds, [false, true], "a simplicial and a supernodal factor");
+    }
+
+    /// The largest entrywise difference of two vectors (over their common length).
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()))
     }
 
     fn path(n: usize) -> SymmetricMatrix {
@@ -1940,10 +1943,7 @@ mod tests {
             mixed.solve(&b).expect("solve"),
         );
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let err = x
-            .iter()
-            .zip(&y)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let err = max_abs_diff(&x, &y);
         assert!(
             err <= 1e-9 * scale,
             "mixed differs by {err:e} (scale {scale:e})"
@@ -1975,17 +1975,10 @@ mod tests {
             .and_then(|c| c.solve(&b))
             .expect("mixed");
         let r = a.mul_vec(&y).expect("residual");
-        let res = r
-            .iter()
-            .zip(&b)
-            .map(|(u, v)| (u - v).abs())
-            .fold(0.0, f64::max);
+        let res = max_abs_diff(&r, &b);
         assert!(res < 1e-6, "residual {res:e}");
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let err = x
-            .iter()
-            .zip(&y)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let err = max_abs_diff(&x, &y);
         assert!(err <= 1e-6 * scale, "{err:e} vs {scale:e}");
     }
 

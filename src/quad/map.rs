@@ -197,6 +197,8 @@ pub fn remap_all(
     maps.par_iter_mut()
         .zip(sides.charts.par_iter())
         .enumerate()
+        // One chart per task, as in `map_all`.
+        .with_max_len(1)
         .try_for_each(|(ci, (m, rect))| {
             let uv = m.uv_for(rect);
             if m.folds(&uv) {
