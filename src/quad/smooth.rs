@@ -182,12 +182,17 @@ pub const UNTANGLE_STEPS: usize = 24;
 pub const UNTANGLE_SWEEPS: usize = 20;
 
 /// A repair candidate (a step of length `h` off a vertex) is projected onto the surface by
-/// descent from the vertex's face; where the point found is further than `DESCENT_TRUST · h`
-/// from the candidate, the tree search over the charts' faces checks it (0.05 changed
-/// twirl.off's repair at the default density, 0.02 at 6000 quads; 0.01 and 0.005 gave the
-/// tree's results on the 13 shared meshes at 3000, 6000 and 20000 quads, in 0.5–0.9 of the
-/// time).
-pub const DESCENT_TRUST: f64 = 0.01;
+/// descent from the vertex's face, which keeps it on the sheet the vertex lies on; only where
+/// the point found is further than `DESCENT_TRUST · h` from the candidate (a crease or fold
+/// between them, where the descent's local minimum can lie far from the nearest point) does
+/// the tree search over the charts' faces check it. Until session 17 this was 0.01 (the tree's
+/// results exactly; 0.05 already changed twirl.off's). 0.3 leaves 4–5% of the candidates to
+/// the tree on rocker-arm and twirl (0.01: about 35%) and takes 0.85 of the quad stages' time
+/// summed over 91 runs (13 shared meshes at 3000 to 20000 quads), with the same quality
+/// there: 30 inverted quads left against 26, 2286 quads below a scaled Jacobian of 0.2
+/// against 2277, mean Hausdorff distance 1.456% against 1.455% (the descent alone, no check:
+/// 21, 2329, 1.472%; tried and dropped in session 10 on twirl's smallest scaled Jacobian).
+pub const DESCENT_TRUST: f64 = 0.3;
 
 /// Where the descent's closest point of a repair candidate needs checking, the triangles
 /// within this many steps `h` of the vertex's current position are gathered once from the
@@ -331,8 +336,8 @@ struct Repair<'a> {
     bvh: Bvh,
     /// The surface face of every triangle of `bvh`, and its unit normal.
     face_ids: Vec<FaceId>,
-    /// Whether each face of the surface is one of `face_ids`.
-    in_set: Vec<bool>,
+    /// The index in `face_ids` of each face of the surface (`u32::MAX`: not one of them).
+    slot_of: Vec<u32>,
     normals: Vec<[f64; 3]>,
     nbrs: Vec<Vec<u32>>,
     around: Vec<Vec<u32>>,
@@ -381,10 +386,10 @@ impl<'a> Repair<'a> {
             .flatten()
             .copied()
             .collect();
-        let mut in_set = vec![false; surface.face_count()];
-        for f in &face_ids {
-            if let Some(x) = in_set.get_mut(f.idx()) {
-                *x = true;
+        let mut slot_of = vec![u32::MAX; surface.face_count()];
+        for (k, f) in face_ids.iter().enumerate() {
+            if let Some(x) = slot_of.get_mut(f.idx()) {
+                *x = k as u32;
             }
         }
         let faces: Vec<[u32; 3]> = face_ids
@@ -461,7 +466,7 @@ impl<'a> Repair<'a> {
             surface,
             bvh,
             face_ids,
-            in_set,
+            slot_of,
             normals,
             nbrs,
             around,
@@ -479,7 +484,7 @@ impl<'a> Repair<'a> {
             surface,
             bvh,
             face_ids,
-            in_set,
+            slot_of,
             normals,
             nbrs,
             around,
@@ -542,8 +547,13 @@ impl<'a> Repair<'a> {
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
         let mut near = NearSet::default();
-        // Every vertex's closest triangle where the chart map put it, and later where the
-        // repair last looked it up.
+        // The eight step directions' cosines and sines (in the tangent basis).
+        let directions: [(f64, f64); 8] = std::array::from_fn(|k| {
+            let ang = std::f64::consts::TAU * k as f64 / 8.0;
+            (ang.cos(), ang.sin())
+        });
+        // Every vertex's closest triangle where the chart map put it, and later the face the
+        // repair last moved it onto (or where it last looked it up).
         let mut closest_at: Vec<Option<([f64; 3], usize)>> = origin
             .iter()
             .zip(closest_of)
@@ -613,7 +623,8 @@ impl<'a> Repair<'a> {
                     settled[v] = true;
                     continue;
                 }
-                // The closest triangle of `p` (the tree's answer, kept per position).
+                // The closest triangle of `p` (the tree's answer, kept per position; after a
+                // move, the face the repair put the vertex on).
                 let here = match closest_at[v] {
                     Some((at, t)) if at == p => t,
                     _ => {
@@ -665,10 +676,9 @@ impl<'a> Repair<'a> {
                     // if it did not win at the first step it never will, and if it won, it
                     // cannot beat itself. Later steps skip it (same outcome, one query less).
                     let mean = (steps == 1).then_some(c);
-                    let around_cur = (0..8).map(|k| {
-                        let ang = std::f64::consts::TAU * k as f64 / 8.0;
-                        add(cur, add(scale(t1, ang.cos() * h), scale(t2, ang.sin() * h)))
-                    });
+                    let around_cur = directions
+                        .iter()
+                        .map(|&(cos, sin)| add(cur, add(scale(t1, cos * h), scale(t2, sin * h))));
                     let mut step_best: Option<([f64; 3], FaceId)> = None;
                     for cand in mean.into_iter().chain(around_cur) {
                         // The candidate's closest point on the charts' faces, by descent from
@@ -680,7 +690,7 @@ impl<'a> Repair<'a> {
                         let Some(mut q) = closest_by_descent(surface, cand, cur_tri) else {
                             continue;
                         };
-                        let inside = in_set.get(q.face.idx()).copied().unwrap_or(false);
+                        let inside = slot_of.get(q.face.idx()).is_some_and(|&k| k != u32::MAX);
                         if !inside || q.distance_squared > DESCENT_TRUST * DESCENT_TRUST * h * h {
                             let bound = if inside {
                                 q.distance_squared
@@ -742,6 +752,14 @@ impl<'a> Repair<'a> {
                 if cur == p {
                     settled[v] = true;
                 } else {
+                    // `cur` lies on `cur_tri`, a face of the charts: the closest triangle of
+                    // its position for the next search from there (at a shared edge or
+                    // corner the tree might have named a neighbour at the same distance).
+                    if let Some(&k) = slot_of.get(cur_tri.idx())
+                        && k != u32::MAX
+                    {
+                        closest_at[v] = Some((cur, k as usize));
+                    }
                     for &qi in &around[v] {
                         quality[qi as usize] = quad_sj(&quads.positions, qi);
                         for &w in &quads.quads[qi as usize] {
