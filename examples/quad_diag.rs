@@ -228,7 +228,8 @@ fn main() {
             }
             if seen.len() == 1 {
                 let prep = topchart::quad::map::prepare(&layout, &q.sides).expect("prep");
-                let maps = topchart::quad::map::map_all(&prep, &q.sides, stretch).expect("maps");
+                let maps =
+                    topchart::quad::map::map_all(&prep, &q.sides, stretch, false).expect("maps");
                 let pts = maps[ci].half_lattice(&prep.mesh, r).0;
                 let stride = 2 * r.size[0] as usize + 1;
                 let (x, y) = (x as usize, y as usize);
@@ -294,7 +295,7 @@ fn main() {
     }
     let maps_min: Vec<f64> = {
         let prep = topchart::quad::map::prepare(&layout, &q.sides).expect("prep");
-        let maps = topchart::quad::map::map_all(&prep, &q.sides, stretch).expect("maps");
+        let maps = topchart::quad::map::map_all(&prep, &q.sides, stretch, false).expect("maps");
         maps.iter().map(|m| m.min_area_ratio).collect()
     };
     for &(sj, qi) in order.iter().take(12) {
@@ -358,7 +359,7 @@ pub fn stage_times(layout: &topchart::chart::Layout, stretch: usize) -> Vec<(&'s
     let prep = topchart::quad::map::prepare(layout, &sides).expect("prep");
     out.push(("prepare", t.elapsed().as_secs_f64()));
     let t = Instant::now();
-    let maps = topchart::quad::map::map_all(&prep, &sides, stretch).expect("maps");
+    let maps = topchart::quad::map::map_all(&prep, &sides, stretch, false).expect("maps");
     out.push(("map_all", t.elapsed().as_secs_f64()));
     let t = Instant::now();
     let mut m = topchart::quad::extract::extract(layout, &sides, &maps).expect("extract");

@@ -321,12 +321,29 @@ fn remapped_charts_match_fresh_maps() {
     let l = sides.edge_length_for(800);
     sides.set_counts(l);
     let prep = map::prepare(&layout, &sides).unwrap();
-    let mut maps = map::map_all(&prep, &sides, 0).unwrap();
+    let mut maps = map::map_all(&prep, &sides, 0, true).unwrap();
+    // Maps made without their basis (the default path) are mapped afresh by the remap.
+    let mut bare = map::map_all(&prep, &sides, 0, false).unwrap();
+    for (a, b) in maps.iter().zip(&bare) {
+        assert_eq!(
+            a.interior, b.interior,
+            "chart {}: the basis changed the map",
+            a.chart
+        );
+    }
     sides.set_counts(0.6 * l);
     map::remap_all(&prep, &sides, &mut maps, 0).unwrap();
+    map::remap_all(&prep, &sides, &mut bare, 0).unwrap();
     let mut fresh_sides = sides.clone();
     fresh_sides.set_counts(0.6 * l);
-    let fresh = map::map_all(&prep, &fresh_sides, 0).unwrap();
+    let fresh = map::map_all(&prep, &fresh_sides, 0, false).unwrap();
+    for (a, b) in bare.iter().zip(&fresh) {
+        assert_eq!(
+            a.interior, b.interior,
+            "chart {}: remap without basis",
+            a.chart
+        );
+    }
     let mut worst: f64 = 0.0;
     for (a, b) in maps.iter().zip(&fresh) {
         assert_eq!(a.interior.len(), b.interior.len());

@@ -156,18 +156,23 @@ pub struct ChartMap {
     /// Side and arc-length fraction of every boundary vertex.
     boundary_t: Vec<(usize, f64)>,
     /// `phi[v · nc + k]`: weight of corner `k`'s position in interior vertex `v`'s image
-    /// (interior vertices only, `v` counted from the first interior one).
+    /// (interior vertices only, `v` counted from the first interior one); empty when the map
+    /// was made without its basis (see [`map_chart`]).
     phi: Vec<f64>,
+    /// Whether `phi` is there (a chart without interior vertices needs none).
+    has_basis: bool,
     /// The map at the current counts.
     uv: Vec<[f64; 2]>,
 }
 
 /// Maps every chart (in parallel), with at most `stretch_iterations` steps of stretch
-/// reweighting each, and samples the interior grid points.
+/// reweighting each, and samples the interior grid points. With `basis`, every map keeps
+/// the corners' basis functions [`remap_all`] needs (without, it maps such charts afresh).
 pub fn map_all(
     prep: &Prepared,
     sides: &SideLayout,
     stretch_iterations: usize,
+    basis: bool,
 ) -> Result<Vec<ChartMap>, QuadError> {
     sides
         .charts
@@ -178,7 +183,7 @@ pub fn map_all(
         // 33.5 ms instead of 25; one per task: 23).
         .with_max_len(1)
         .map(|(ci, rect)| {
-            let mut m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations)?;
+            let mut m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations, basis)?;
             m.sample_interior(&prep.mesh, rect)?;
             Ok(m)
         })
@@ -186,8 +191,8 @@ pub fn map_all(
 }
 
 /// Updates every chart's map to new side counts (a linear combination of its basis; a chart
-/// whose combination folds — only possible by rounding — is solved again) and resamples the
-/// interior grid points.
+/// whose combination folds — only possible by rounding — or that has no basis is solved
+/// again, with its basis) and resamples the interior grid points.
 pub fn remap_all(
     prep: &Prepared,
     sides: &SideLayout,
@@ -201,8 +206,8 @@ pub fn remap_all(
         .with_max_len(1)
         .try_for_each(|(ci, (m, rect))| {
             let uv = m.uv_for(rect);
-            if m.folds(&uv) {
-                *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations)?;
+            if !m.has_basis || m.folds(&uv) {
+                *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations, true)?;
             } else {
                 m.uv = uv;
             }
@@ -519,11 +524,15 @@ fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 type Solved = (DirichletSolver, Vec<[f64; 2]>);
 
 /// Maps one chart onto its rectangle (the interior grid points are sampled by the caller).
+/// With `basis`, also solves for the corners' basis functions, so that the map at other
+/// side counts is a linear combination ([`remap_all`]); without, the map is the same and
+/// costs `nc` fewer solves (`nc` = 4 or 8 corners).
 pub fn map_chart(
     prep: &Prepared,
     rect: &ChartRect,
     faces: &[FaceId],
     stretch_iterations: usize,
+    basis: bool,
 ) -> Result<ChartMap, QuadError> {
     let mesh = &prep.mesh;
     let chart = rect.chart;
@@ -581,6 +590,7 @@ pub fn map_chart(
         tris,
         boundary_t,
         phi: Vec::new(),
+        has_basis: n == nb,
         uv: Vec::new(),
     };
     let mut uv = m.uv_for(rect);
@@ -739,6 +749,10 @@ pub fn map_chart(
         }
         // The corners' basis functions: boundary data 1 at corner k, falling linearly (by
         // arc length) to 0 at its neighbouring corners.
+        if !basis {
+            m.uv = uv;
+            return Ok(m);
+        }
         let hats: Vec<Vec<f64>> = (0..nc)
             .map(|k| {
                 m.boundary_t
@@ -764,6 +778,7 @@ pub fn map_chart(
             }
         }
         m.phi = phi;
+        m.has_basis = true;
     }
     m.uv = uv;
     Ok(m)
@@ -1033,7 +1048,7 @@ mod tests {
     #[test]
     fn a_peninsula_bounded_by_one_side_maps_with_bowed_sides() {
         let (prep, rect) = tongue_pillow();
-        let mut m = map_chart(&prep, &rect, &prep.faces[0], 4).unwrap();
+        let mut m = map_chart(&prep, &rect, &prep.faces[0], 4, true).unwrap();
         assert!(
             m.uniform_fallback && m.bowed,
             "the fixture must need the bowed sides"
@@ -1048,7 +1063,7 @@ mod tests {
     #[test]
     fn bowed_sides_keep_the_domain_convex() {
         let (prep, rect) = tongue_pillow();
-        let m = map_chart(&prep, &rect, &prep.faces[0], 0).unwrap();
+        let m = map_chart(&prep, &rect, &prep.faces[0], 0, true).unwrap();
         let b = m.bowed_boundary(&rect, &m.uv_for(&rect));
         let nb = m.boundary_t.len();
         for k in 0..nb {
