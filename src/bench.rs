@@ -211,3 +211,112 @@ pub fn table(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+/// A stage whose time per vertex grows more than this many times from the first row of a
+/// scaling series to its last is flagged by [`scaling_table`].
+pub const SCALING_FLAG: f64 = 2.0;
+
+/// Time per vertex (µs) of every stage and peak memory per vertex (bytes) of a scaling series
+/// (`rows`: one mesh at growing sizes, smallest first), then every figure's growth from the
+/// first row to the last, flagged where it exceeds [`SCALING_FLAG`] (Markdown). Empty for
+/// fewer than two rows.
+pub fn scaling_table(rows: &[BenchRow]) -> String {
+    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+        return String::new();
+    };
+    if rows.len() < 2 {
+        return String::new();
+    }
+    let per_vertex = |r: &BenchRow| -> [Option<f64>; 8] {
+        let v = r.vertices.max(1) as f64;
+        let us = |t: f64| Some(t * 1e6 / v);
+        [
+            us(r.field),
+            us(r.reeb),
+            us(r.chart),
+            us(r.t_removal),
+            us(r.quad),
+            us(r.io),
+            us(r.total),
+            r.peak_bytes.map(|b| b as f64 / v),
+        ]
+    };
+    let mut s = String::from(
+        "| mesh | V | field µs/V | Reeb µs/V | charts µs/V | T-junctions µs/V | quads µs/V | I/O µs/V | total µs/V | peak B/V |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let cell = |x: Option<f64>, digits: usize| x.map_or("-".into(), |x| format!("{x:.digits$}"));
+    for r in rows {
+        let p = per_vertex(r);
+        s.push_str(&format!("| {} | {} |", r.mesh, r.vertices));
+        for (k, x) in p.iter().enumerate() {
+            s.push_str(&format!(" {} |", cell(*x, if k == 7 { 0 } else { 2 })));
+        }
+        s.push('\n');
+    }
+    let (a, b) = (per_vertex(first), per_vertex(last));
+    s.push_str(&format!(
+        "| growth, {} / {} | |",
+        last.vertices, first.vertices
+    ));
+    for (x, y) in a.iter().zip(&b) {
+        let g = match (x, y) {
+            (Some(x), Some(y)) if *x > 0.0 => {
+                let g = y / x;
+                if g > SCALING_FLAG {
+                    format!("**{g:.2}× (over {SCALING_FLAG}×)**")
+                } else {
+                    format!("{g:.2}×")
+                }
+            }
+            _ => "-".into(),
+        };
+        s.push_str(&format!(" {g} |"));
+    }
+    s.push('\n');
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(vertices: usize, field: f64, total: f64) -> BenchRow {
+        BenchRow {
+            mesh: format!("m{vertices}"),
+            vertices,
+            quads: 3000,
+            field,
+            reeb: 0.001 * vertices as f64 / 1e4,
+            chart: 0.0,
+            t_removal: 0.0,
+            quad: 0.0,
+            io: 0.0,
+            layout_total: field,
+            total,
+            floor: field,
+            paper: None,
+            peak_bytes: Some(1000 * vertices as u64),
+        }
+    }
+
+    /// Per-vertex figures and growth, flagged only above the limit.
+    #[test]
+    fn scaling_table_flags_stages_growing_over_twice_per_vertex() {
+        // 10K → 1M vertices: field per vertex ×3 (flagged), total ×1.5, Reeb ×1 (linear).
+        let rows = [row(10_000, 0.01, 0.1), row(1_000_000, 3.0, 15.0)];
+        let t = scaling_table(&rows);
+        let growth = t.lines().last().unwrap_or_default();
+        assert!(growth.starts_with("| growth, 1000000 / 10000 |"), "{t}");
+        let cells: Vec<&str> = growth.split('|').map(str::trim).collect();
+        // cells: "", "growth…", "", field, Reeb, charts, T-junctions, quads, I/O, total, peak, ""
+        assert_eq!(cells[3], "**3.00× (over 2×)**", "{t}");
+        assert_eq!(cells[4], "1.00×", "{t}");
+        assert_eq!(cells[5], "-", "{t}");
+        assert_eq!(cells[9], "1.50×", "{t}");
+        assert_eq!(cells[10], "1.00×", "{t}");
+        // Rows: field 1.00 µs/V at 10K, 3.00 at 1M; peak 1000 B/V.
+        assert!(t.contains("| m10000 | 10000 | 1.00 | 0.10 |"), "{t}");
+        assert!(t.contains("| m1000000 | 1000000 | 3.00 |"), "{t}");
+        assert!(scaling_table(&rows[..1]).is_empty());
+    }
+}

@@ -204,7 +204,8 @@ struct BenchArgs {
     #[arg(long, default_value_t = 3, value_name = "N")]
     runs: usize,
     /// Also time horse.ply (or the first mesh) subdivided 1, 2 and 3 times (~4×, 16×, 64×
-    /// vertices).
+    /// vertices) and print every stage's time and peak memory per vertex, flagging stages
+    /// whose time per vertex grows more than 2× from the smallest mesh to the largest.
     #[arg(long)]
     scaling: bool,
     /// Print the rows as JSON.
@@ -1298,19 +1299,25 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
         }
         rows.push(row);
     }
+    // The scaling series: the base mesh's row, then its subdivisions.
+    let mut series: Vec<usize> = Vec::new();
     if a.scaling {
-        let base = meshes
+        let base_index = meshes
             .iter()
-            .find(|m| m.ends_with("horse.ply"))
-            .or(meshes.first())
+            .position(|m| m.ends_with("horse.ply"))
+            .or((!meshes.is_empty()).then_some(0));
+        let base = base_index
+            .and_then(|i| meshes.get(i))
             .cloned()
             .unwrap_or_else(|| "builtin:cactus".into());
+        series.extend(base_index);
         let input = pipeline::load(&base, false)?;
         let name = base.rsplit('/').next().unwrap_or(&base).to_string();
         for level in 1..=3u32 {
             let soup = topchart::mesh::shapes::subdivide_soup(&input.mesh, level);
             let (mesh, _) = topchart::mesh::TriMesh::from_soup(&soup)?;
             let row = topchart::bench::bench_mesh(&mesh, &format!("{name} ×4^{level}"), 1)?;
+            series.push(rows.len());
             if !a.json {
                 eprintln!(
                     "{} ({} V): total {:.3} s",
@@ -1332,6 +1339,17 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
             a.runs
         );
         print!("{}", topchart::bench::table(&rows));
+        let series: Vec<_> = series
+            .iter()
+            .filter_map(|&i| rows.get(i).cloned())
+            .collect();
+        let scaling = topchart::bench::scaling_table(&series);
+        if !scaling.is_empty() {
+            print!(
+                "\nscaling, per vertex (stages flagged whose time per vertex grows over {}×):\n\n{scaling}",
+                topchart::bench::SCALING_FLAG
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
