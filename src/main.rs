@@ -4,6 +4,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+#[cfg(target_os = "linux")]
+mod huge_alloc;
+
+#[cfg(target_os = "linux")]
+#[global_allocator]
+static GLOBAL: huge_alloc::HugeAlloc = huge_alloc::HugeAlloc;
+
 /// Standard output that ends the process quietly when the reader has gone (`topchart info
 /// x.ply | head -1`) instead of panicking: exit status 141, as a process killed by SIGPIPE.
 fn out(args: std::fmt::Arguments<'_>) {
