@@ -3,8 +3,10 @@
 //! [`HUGE_MIN`] bytes — the sparse factors, trees and meshes of large inputs. Where the
 //! kernel's transparent huge pages are in `madvise` mode (the usual default) this takes
 //! 512 times fewer page faults to first touch them (`remesh` of horse.ply subdivided to
-//! 3.1M vertices: about 4% less time, the same peak memory within 1%); in `always` or `never`
-//! mode it changes nothing. Small allocations go straight to the system allocator.
+//! 3.1M vertices: about 5% less time, peak memory 2% higher); in `never` mode it changes
+//! nothing, in `always` mode only how hard the kernel tries (advised ranges may be
+//! compacted on a fault, per the `defrag` setting). Smaller allocations are not advised
+//! themselves, but may reuse heap memory a freed large one left advised.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
@@ -19,15 +21,23 @@ const HUGE_PAGE: usize = 2 << 20;
 pub struct HugeAlloc;
 
 /// Advises the huge-page-aligned part of `[p, p + size)` (a hint: failure is harmless).
+/// Callers pass an allocation they own; nothing outside `[p, p + size)` is advised, and no
+/// arithmetic can overflow (the advice is skipped instead).
 fn advise(p: *mut u8, size: usize) {
     if p.is_null() || size < HUGE_MIN {
         return;
     }
-    let start = (p as usize).div_ceil(HUGE_PAGE) * HUGE_PAGE;
-    let end = (p as usize).saturating_add(size) / HUGE_PAGE * HUGE_PAGE;
+    let Some(start) = (p as usize).checked_next_multiple_of(HUGE_PAGE) else {
+        return;
+    };
+    let Some(end) = (p as usize).checked_add(size) else {
+        return;
+    };
+    let end = end / HUGE_PAGE * HUGE_PAGE;
     if end > start {
-        // SAFETY: the range lies inside an allocation we own; `madvise` with
-        // `MADV_HUGEPAGE` only changes how the kernel backs the pages, never their contents.
+        // SAFETY: `madvise` with `MADV_HUGEPAGE` only changes how the kernel backs the pages
+        // of the range (mapped or not: it fails on unmapped ones), never their contents; the
+        // range lies within `[p, p + size)`.
         unsafe {
             libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
         }
@@ -82,10 +92,13 @@ mod tests {
         }
     }
 
-    /// `advise` never touches memory outside the block and accepts any pointer and size.
+    /// `advise` accepts any pointer and size (null, unaligned, overflowing) and leaves the
+    /// block's contents alone.
     #[test]
     fn advise_takes_any_range() {
         advise(std::ptr::null_mut(), 1 << 30);
+        advise(usize::MAX as *mut u8, HUGE_MIN);
+        advise((usize::MAX - HUGE_PAGE) as *mut u8, HUGE_MIN);
         let mut v = vec![7u8; 5 * HUGE_PAGE + 123];
         advise(v.as_mut_ptr(), v.len());
         advise(v.as_mut_ptr().wrapping_add(1), HUGE_MIN);

@@ -211,8 +211,9 @@ struct BenchArgs {
     #[arg(long, default_value_t = 3, value_name = "N")]
     runs: usize,
     /// Also time horse.ply (or the first mesh) subdivided 1, 2 and 3 times (~4×, 16×, 64×
-    /// vertices) and print every stage's time and peak memory per vertex, flagging stages
-    /// whose time per vertex grows more than 2× from the smallest mesh to the largest.
+    /// vertices, one run each) and print every stage's time, the total and the peak memory
+    /// per vertex, flagging those that grow more than 2× from the unsubdivided mesh (the
+    /// median of --runs) to the largest.
     #[arg(long)]
     scaling: bool,
     /// Print the rows as JSON.
@@ -1309,15 +1310,16 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
     // The scaling series: the base mesh's row, then its subdivisions.
     let mut series: Vec<usize> = Vec::new();
     if a.scaling {
+        // (`meshes` is never empty: without arguments it holds the default meshes.)
         let base_index = meshes
             .iter()
-            .position(|m| m.ends_with("horse.ply"))
-            .or((!meshes.is_empty()).then_some(0));
-        let base = base_index
-            .and_then(|i| meshes.get(i))
+            .position(|m| m.rsplit(['/', '\\']).next() == Some("horse.ply"))
+            .unwrap_or(0);
+        let base = meshes
+            .get(base_index)
             .cloned()
             .unwrap_or_else(|| "builtin:cactus".into());
-        series.extend(base_index);
+        series.extend((base_index < meshes.len()).then_some(base_index));
         let input = pipeline::load(&base, false)?;
         let name = base.rsplit('/').next().unwrap_or(&base).to_string();
         for level in 1..=3u32 {

@@ -131,9 +131,10 @@ pub const BOW_SLOPE: f64 = 0.1;
 
 /// One chart's map onto its rectangle and its interior grid points.
 ///
-/// The map is stored as the harmonic basis functions of the chart's corners: the boundary
-/// data is linear in the corners' positions on the rectangle, so the map for any other side
-/// counts is a linear combination ([`remap_all`]) and needs no new solve.
+/// Made with its basis ([`map_chart`]), the map is also stored as the harmonic basis
+/// functions of the chart's corners: the boundary data is linear in the corners' positions on
+/// the rectangle, so the map for any other side counts is a linear combination
+/// ([`remap_all`]) and needs no new solve. Without it, a remap solves the chart again.
 #[derive(Clone, Debug)]
 pub struct ChartMap {
     /// The chart.
@@ -205,11 +206,10 @@ pub fn remap_all(
         // One chart per task, as in `map_all`.
         .with_max_len(1)
         .try_for_each(|(ci, (m, rect))| {
-            let uv = m.uv_for(rect);
-            if !m.has_basis || m.folds(&uv) {
-                *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations, true)?;
-            } else {
-                m.uv = uv;
+            let uv = m.has_basis.then(|| m.uv_for(rect));
+            match uv {
+                Some(uv) if !m.folds(&uv) => m.uv = uv,
+                _ => *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations, true)?,
             }
             m.sample_interior(&prep.mesh, rect)
         })
@@ -747,12 +747,12 @@ pub fn map_chart(
             solver = sv;
             m.stretch_steps += 1;
         }
-        // The corners' basis functions: boundary data 1 at corner k, falling linearly (by
-        // arc length) to 0 at its neighbouring corners.
         if !basis {
             m.uv = uv;
             return Ok(m);
         }
+        // The corners' basis functions: boundary data 1 at corner k, falling linearly (by
+        // arc length) to 0 at its neighbouring corners.
         let hats: Vec<Vec<f64>> = (0..nc)
             .map(|k| {
                 m.boundary_t

@@ -220,8 +220,9 @@ fn quadrangulate_here(layout: &Layout, opts: &QuadOptions) -> Result<Quadrangula
     };
     check_total(&sides)?;
     let prep = map::prepare(layout, &sides)?;
-    // The corners' basis functions only serve count refinement.
-    let basis = target.is_some() && opts.refine_rounds > 0;
+    // The corners' basis functions only serve count refinement (`target` is set only with
+    // refinement rounds).
+    let basis = target.is_some();
     let mut maps = map::map_all(&prep, &sides, opts.stretch_iterations, basis)?;
     if let Some(n) = target {
         let start = sides.total_quads();

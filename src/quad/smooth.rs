@@ -187,11 +187,12 @@ pub const UNTANGLE_SWEEPS: usize = 20;
 /// between them, where the descent's local minimum can lie far from the nearest point) does
 /// the tree search over the charts' faces check it. Until session 17 this was 0.01 (the tree's
 /// results exactly; 0.05 already changed twirl.off's). 0.3 leaves 4–5% of the candidates to
-/// the tree on rocker-arm and twirl (0.01: about 35%) and takes 0.85 of the quad stages' time
-/// summed over 91 runs (13 shared meshes at 3000 to 20000 quads), with the same quality
-/// there: 30 inverted quads left against 26, 2286 quads below a scaled Jacobian of 0.2
-/// against 2277, mean Hausdorff distance 1.456% against 1.455% (the descent alone, no check:
-/// 21, 2329, 1.472%; tried and dropped in session 10 on twirl's smallest scaled Jacobian).
+/// the tree on rocker-arm and twirl (0.01: about 35%). Summed over 91 runs (13 shared meshes
+/// at 3000 to 20000 quads) it took the quad stages from 9.63 to 8.20 s (0.85), with the
+/// same quality there: 30 inverted quads left against 26, 2286 quads below a scaled
+/// Jacobian of 0.2 against 2292, mean Hausdorff distance 1.456% against 1.463% (the descent
+/// alone, no check: 21, 2329, 1.472%; tried and dropped in session 10 on twirl's smallest
+/// scaled Jacobian).
 pub const DESCENT_TRUST: f64 = 0.3;
 
 /// Where the descent's closest point of a repair candidate needs checking, the triangles
