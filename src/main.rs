@@ -1308,25 +1308,26 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
         rows.push(row);
     }
     // The scaling series: the base mesh's row, then its subdivisions.
-    let mut series: Vec<usize> = Vec::new();
+    let mut series: Vec<topchart::bench::BenchRow> = Vec::new();
     if a.scaling {
+        let file_name = |m: &str| std::path::Path::new(m).file_name().map(|f| f.to_owned());
         // (`meshes` is never empty: without arguments it holds the default meshes.)
         let base_index = meshes
             .iter()
-            .position(|m| m.rsplit(['/', '\\']).next() == Some("horse.ply"))
+            .position(|m| file_name(m).is_some_and(|f| f == "horse.ply"))
             .unwrap_or(0);
         let base = meshes
             .get(base_index)
             .cloned()
             .unwrap_or_else(|| "builtin:cactus".into());
-        series.extend((base_index < meshes.len()).then_some(base_index));
+        series.extend(rows.get(base_index).cloned());
         let input = pipeline::load(&base, false)?;
         let name = base.rsplit('/').next().unwrap_or(&base).to_string();
         for level in 1..=3u32 {
             let soup = topchart::mesh::shapes::subdivide_soup(&input.mesh, level);
             let (mesh, _) = topchart::mesh::TriMesh::from_soup(&soup)?;
             let row = topchart::bench::bench_mesh(&mesh, &format!("{name} ×4^{level}"), 1)?;
-            series.push(rows.len());
+            series.push(row.clone());
             if !a.json {
                 eprintln!(
                     "{} ({} V): total {:.3} s",
@@ -1348,10 +1349,6 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
             a.runs
         );
         print!("{}", topchart::bench::table(&rows));
-        let series: Vec<_> = series
-            .iter()
-            .filter_map(|&i| rows.get(i).cloned())
-            .collect();
         let scaling = topchart::bench::scaling_table(&series);
         if !scaling.is_empty() {
             print!(

@@ -157,11 +157,9 @@ pub struct ChartMap {
     /// Side and arc-length fraction of every boundary vertex.
     boundary_t: Vec<(usize, f64)>,
     /// `phi[v · nc + k]`: weight of corner `k`'s position in interior vertex `v`'s image
-    /// (interior vertices only, `v` counted from the first interior one); empty when the map
-    /// was made without its basis (see [`map_chart`]).
-    phi: Vec<f64>,
-    /// Whether `phi` is there (a chart without interior vertices needs none).
-    has_basis: bool,
+    /// (interior vertices only, `v` counted from the first interior one; empty for a chart
+    /// without any); `None` when the map was made without its basis (see [`map_chart`]).
+    phi: Option<Vec<f64>>,
     /// The map at the current counts.
     uv: Vec<[f64; 2]>,
 }
@@ -206,7 +204,7 @@ pub fn remap_all(
         // One chart per task, as in `map_all`.
         .with_max_len(1)
         .try_for_each(|(ci, (m, rect))| {
-            let uv = m.has_basis.then(|| m.uv_for(rect));
+            let uv = m.phi.is_some().then(|| m.uv_for(rect));
             match uv {
                 Some(uv) if !m.folds(&uv) => m.uv = uv,
                 _ => *m = map_chart(prep, rect, &prep.faces[ci], stretch_iterations, true)?,
@@ -254,7 +252,11 @@ impl ChartMap {
         }
         for v in 0..self.global.len() - nb {
             // Before the basis is solved: only the boundary is meaningful.
-            let Some(w) = self.phi.get(v * nc..(v + 1) * nc) else {
+            let Some(w) = self
+                .phi
+                .as_deref()
+                .and_then(|p| p.get(v * nc..(v + 1) * nc))
+            else {
                 uv.push([0.0; 2]);
                 continue;
             };
@@ -589,8 +591,7 @@ pub fn map_chart(
         global,
         tris,
         boundary_t,
-        phi: Vec::new(),
-        has_basis: n == nb,
+        phi: (n == nb).then(Vec::new),
         uv: Vec::new(),
     };
     let mut uv = m.uv_for(rect);
@@ -777,8 +778,7 @@ pub fn map_chart(
                 phi[(v - nb) * nc + k] = basis[k][v];
             }
         }
-        m.phi = phi;
-        m.has_basis = true;
+        m.phi = Some(phi);
     }
     m.uv = uv;
     Ok(m)

@@ -548,6 +548,14 @@ impl<'a> Repair<'a> {
         // search is deterministic, so trying again would fail the same way.
         let mut settled = vec![false; quads.positions.len()];
         let mut near = NearSet::default();
+        // The index in `face_ids` (and the tree) of a face of the charts; `None` for another.
+        let slot = |f: FaceId| {
+            slot_of
+                .get(f.idx())
+                .copied()
+                .filter(|&k| k != u32::MAX)
+                .map(|k| k as usize)
+        };
         // The eight step directions' cosines and sines (in the tangent basis).
         let directions: [(f64, f64); 8] = std::array::from_fn(|k| {
             let ang = std::f64::consts::TAU * k as f64 / 8.0;
@@ -691,7 +699,7 @@ impl<'a> Repair<'a> {
                         let Some(mut q) = closest_by_descent(surface, cand, cur_tri) else {
                             continue;
                         };
-                        let inside = slot_of.get(q.face.idx()).is_some_and(|&k| k != u32::MAX);
+                        let inside = slot(q.face).is_some();
                         if !inside || q.distance_squared > DESCENT_TRUST * DESCENT_TRUST * h * h {
                             let bound = if inside {
                                 q.distance_squared
@@ -756,10 +764,8 @@ impl<'a> Repair<'a> {
                     // `cur` lies on `cur_tri`, a face of the charts: the closest triangle of
                     // its position for the next search from there (at a shared edge or
                     // corner the tree might have named a neighbour at the same distance).
-                    if let Some(&k) = slot_of.get(cur_tri.idx())
-                        && k != u32::MAX
-                    {
-                        closest_at[v] = Some((cur, k as usize));
+                    if let Some(k) = slot(cur_tri) {
+                        closest_at[v] = Some((cur, k));
                     }
                     for &qi in &around[v] {
                         quality[qi as usize] = quad_sj(&quads.positions, qi);
