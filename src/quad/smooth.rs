@@ -231,7 +231,7 @@ pub enum Acceptance {
 /// Repairs poorly shaped quads with [`untangle_with`]: under each [`RepairMetric`], and under
 /// each followed by the other, raising the smallest quality around each vertex
 /// ([`Acceptance::RaiseSmallest`]); the four results are combined region by region
-/// ([`merge_regions`]: wherever the repair moved vertices, the result with the fewest inverted
+/// (`merge_regions`: wherever the repair moved vertices, the result with the fewest inverted
 /// quads there, scaled Jacobian ≤ 0 against their own normals as reported, and then the
 /// largest smallest scaled Jacobian there; ties keep the earlier). Neither metric wins
 /// everywhere: the strict one refuses moves the other needs on gently curved parts, the other
@@ -242,8 +242,9 @@ pub enum Acceptance {
 /// Raising the smallest quality may invert a good quad to raise a worse one; when inverted
 /// quads are left, both sequences are run again from the combination under
 /// [`Acceptance::FewerInverted`], which never does, and their results are combined with it the
-/// same way (at 6000 quads twirl.off kept 13 inverted quads and kitten 11 without them; 3 and 1
-/// with). Returns the number of vertices moved.
+/// same way (at 6000 quads twirl.off kept 13 inverted quads and kitten 11 without that pass; 3
+/// and 1 with it, run from the chart maps' grid, before session 15). Returns the number of
+/// vertices moved.
 pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<FaceId>]) -> usize {
     let Some(ctx) = Repair::new(quads, surface, chart_faces) else {
         return 0;
@@ -610,7 +611,6 @@ impl<'a> Repair<'a> {
             }
             now < was || m > bound
         };
-
         // Index (in `around[v]`) of the smallest of `q`.
         let worst = |q: &[f64]| {
             (0..q.len())
