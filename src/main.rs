@@ -1322,7 +1322,7 @@ fn bench(a: &BenchArgs) -> Result<ExitCode, Error> {
             .unwrap_or_else(|| "builtin:cactus".into());
         series.extend(rows.get(base_index).cloned());
         let input = pipeline::load(&base, false)?;
-        let name = base.rsplit('/').next().unwrap_or(&base).to_string();
+        let name = file_name(&base).map_or(base.clone(), |f| f.to_string_lossy().into_owned());
         for level in 1..=3u32 {
             let soup = topchart::mesh::shapes::subdivide_soup(&input.mesh, level);
             let (mesh, _) = topchart::mesh::TriMesh::from_soup(&soup)?;

@@ -1926,7 +1926,7 @@ fn predicted_mismatch(sides: &super::sides::SideLayout, flipped: &[VertexId]) ->
     }
     // Chains by union-find (as `SideLayout::new` makes them).
     let total = lengths.len();
-    let mut uf = super::sides::UnionFind::new(total);
+    let mut uf = crate::mesh::union_find::UnionFind::new(total);
     for (a, b) in pairs {
         uf.union(a as u32, b as u32);
     }

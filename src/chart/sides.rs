@@ -17,6 +17,7 @@
 //! are paths or cycles, and one count per chain satisfies every constraint.
 
 use crate::mesh::ids::IdHashMap;
+use crate::mesh::union_find::UnionFind;
 
 use super::{ChartKind, Layout};
 use crate::mesh::trimesh::{norm, sub};
@@ -145,29 +146,6 @@ fn corner_angle(mesh: &TriMesh, chart_of_face: &[u32], chart: u32, v: VertexId) 
         }
     }
     total
-}
-
-/// Disjoint sets of `0..n` (path halving; the smaller index is the root).
-pub(crate) struct UnionFind(Vec<u32>);
-
-impl UnionFind {
-    pub(crate) fn new(n: usize) -> Self {
-        Self((0..n as u32).collect())
-    }
-    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    pub(crate) fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
-    }
 }
 
 impl SideLayout {

@@ -9,6 +9,7 @@ use std::fmt;
 use super::ids::{FaceId, HalfedgeId, VertexId};
 use super::soup::TriangleSoup;
 use super::trimesh::{TriMesh, VertexAttributes, cross, dot, norm, scale, sub};
+use super::union_find::UnionFind;
 
 /// Relative tolerance under which a triangle counts as zero-area:
 /// `|ab × ac| <= ZERO_AREA_TOL * max_edge²` (an angle below about 1e-12 rad).
@@ -339,28 +340,6 @@ impl SoupAnalysis {
     /// Whether there are no defects.
     pub fn is_valid(&self) -> bool {
         self.defects.is_empty()
-    }
-}
-
-struct UnionFind(Vec<u32>);
-
-impl UnionFind {
-    fn new(n: usize) -> Self {
-        Self((0..n as u32).collect())
-    }
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[x as usize];
-            self.0[x as usize] = self.0[p as usize];
-            x = p;
-        }
-        x
-    }
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
     }
 }
 

@@ -25,6 +25,7 @@ pub mod stats;
 pub mod surface_point;
 pub mod trimesh;
 pub mod undo;
+pub(crate) mod union_find;
 pub mod validate;
 
 pub use build::{BuildInfo, BuildOptions, Defect, InvalidMesh, SoupAnalysis, analyze};

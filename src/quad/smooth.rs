@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::mesh::bvh::{Bvh, NearSet};
 use crate::mesh::descend::closest_by_descent;
 use crate::mesh::trimesh::{add, cross, dot, norm, scale, sub};
+use crate::mesh::union_find::UnionFind;
 use crate::mesh::{FaceId, TriMesh};
 
 use super::extract::{QuadMesh, VertexKind};
@@ -268,11 +269,11 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
         a.into_iter().chain(b)
     };
     let first: Vec<Vec<[f64; 3]>> = both(&raw, Acceptance::RaiseSmallest).collect();
-    let mut best = merge_regions(quads, &ctx.around, &raw, &first);
+    let mut best = merge_regions(&quads.quads, &ctx.around, &raw, &first);
     if inverted_and_smallest_at(&quads.quads, &best).0 > 0 {
         let mut second: Vec<Vec<[f64; 3]>> = vec![best.clone()];
         second.extend(both(&best, Acceptance::FewerInverted));
-        best = merge_regions(quads, &ctx.around, &raw, &second);
+        best = merge_regions(&quads.quads, &ctx.around, &raw, &second);
     }
     quads.positions = best;
     (0..raw.len())
@@ -287,21 +288,13 @@ pub fn untangle(quads: &mut QuadMesh, surface: &TriMesh, chart_faces: &[Vec<Face
 /// so each region's quads are exactly those of the result chosen for it, and the combination
 /// is at least as good as every result on every region (and so on the whole mesh).
 fn merge_regions(
-    quads: &QuadMesh,
+    quads: &[[u32; 4]],
     around: &[Vec<u32>],
     raw: &[[f64; 3]],
     results: &[Vec<[f64; 3]>],
 ) -> Vec<[f64; 3]> {
-    let nq = quads.quads.len();
-    let mut parent: Vec<u32> = (0..nq as u32).collect();
-    fn find(parent: &mut [u32], mut x: u32) -> u32 {
-        while parent[x as usize] != x {
-            let up = parent[parent[x as usize] as usize];
-            parent[x as usize] = up;
-            x = up;
-        }
-        x
-    }
+    let nq = quads.len();
+    let mut regions = UnionFind::new(nq);
     let moved: Vec<usize> = (0..raw.len())
         .filter(|&v| results.iter().any(|r| r[v] != raw[v]))
         .collect();
@@ -313,10 +306,7 @@ fn merge_regions(
         }
         if let Some((&a, rest)) = qs.split_first() {
             for &b in rest {
-                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-                if ra != rb {
-                    parent[ra.max(rb) as usize] = ra.min(rb);
-                }
+                regions.union(a, b);
             }
         }
     }
@@ -327,14 +317,14 @@ fn merge_regions(
         if !touched[q] {
             continue;
         }
-        let root = find(&mut parent, q as u32) as usize;
+        let root = regions.find(q as u32) as usize;
         if region_of[root] == u32::MAX {
             region_of[root] = keys.len() as u32;
             keys.push(vec![(0, f64::INFINITY); results.len()]);
         }
         let key = &mut keys[region_of[root] as usize];
         for (k, r) in results.iter().enumerate() {
-            let sj = quad_min_scaled_jacobian(&quads.quads[q].map(|i| r[i as usize]));
+            let sj = quad_min_scaled_jacobian(&quads[q].map(|i| r[i as usize]));
             key[k].0 += usize::from(sj <= 0.0);
             key[k].1 = key[k].1.min(sj);
         }
@@ -354,7 +344,7 @@ fn merge_regions(
     let mut out = raw.to_vec();
     for &v in &moved {
         if let Some(&q) = around[v].first() {
-            let root = find(&mut parent, q) as usize;
+            let root = regions.find(q) as usize;
             out[v] = results[chosen[region_of[root] as usize]][v];
         }
     }
@@ -910,7 +900,7 @@ mod tests {
         // r1: the other way round.
         r1[a][0] += 1.6;
         r1[b][1] += 0.1;
-        let merged = merge_regions(&m, &around, &raw, &[r0.clone(), r1.clone()]);
+        let merged = merge_regions(&m.quads, &around, &raw, &[r0.clone(), r1.clone()]);
         assert_eq!(merged[a], r0[a]);
         assert_eq!(merged[b], r1[b]);
         let (inv, _) = inverted_and_smallest_at(&m.quads, &merged);
@@ -944,7 +934,7 @@ mod tests {
                     r
                 })
                 .collect();
-            let merged = merge_regions(&m, &around, &raw, &results);
+            let merged = merge_regions(&m.quads, &around, &raw, &results);
             let (inv, min) = inverted_and_smallest_at(&m.quads, &merged);
             for r in &results {
                 let (ri, rm) = inverted_and_smallest_at(&m.quads, r);
